@@ -1,0 +1,29 @@
+# QCSA experiment pipeline: `snakemake -j2 all` regenerates every table of the paper.
+#
+# Outputs (all under results/<dataset>/ unless noted):
+#   sequences/<seq>/{keyframes.parquet,scans/}   standard sequence format
+#   labels/<seq>.npz                             reference loops, clusters, segments
+#   aliasing/<seq>.json                          ScanContext top-1 aliasing check
+#   tables/*.csv, figures/*                      tidy tables and figures
+#   <paper_tables_dir>/*.tex                     the paper's tables (tracked)
+# Logs: logs/<dataset>/<rule>/<wildcards>.log; timings: results/<dataset>/benchmarks/.
+
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/data.smk"
+include: "workflow/rules/labels.smk"
+include: "workflow/rules/tables.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        rules.dataset_table.output,
+        rules.dataset_figures.output,

@@ -1,0 +1,250 @@
+# Default configuration: the embedded synthetic library dataset at the paper's
+# operating point (Kim et al., "Query-Calibrated Segmental Admission ...").
+# Every key is required; the typed model in src/qcsa/config.py checks types and
+# ranges before any job runs. Override single values from the command line, e.g.
+#   snakemake -j2 all --config qcsa='{delta: 0.2}'
+# or overlay a file with --configfile (mappings merge, lists are replaced).
+
+# Name of the dataset; every derived file goes under results/<dataset>/.
+dataset: library_sim
+# Where the LaTeX tables of the paper are written (tracked in git).
+paper_tables_dir: paper_tables
+
+# Where the sequences come from. "simulated" = the embedded library world below.
+source:
+  kind: simulated
+
+# Evaluation sequences (SNULib has five). A list: an overlay replaces it whole.
+sequences: [lib01, lib02, lib03, lib04, lib05]
+# Training sequences for the learned descriptors: other routes in another world
+# of the same family; never used for evaluation or calibration.
+training_sequences: [train01, train02, train03]
+
+simulation:
+  # The library-stacks world (all lengths in metres). Rows of double-sided
+  # shelving run along x, split into segments by cross corridors.
+  world:
+    # Seed of every random choice in the evaluation world (books, objects, heights).
+    seed: 7
+    # Number of double-sided shelf rows (aisles lie between them).
+    n_rows: 12
+    # Bays per row segment; unequal lengths break the room's 180° symmetry.
+    bays_per_segment: [9, 12, 15]
+    # Width of one shelf bay along the row.
+    bay_width_m: 1.0
+    # Free width of an aisle between two rows.
+    aisle_width_m: 1.4
+    # Width of the cross corridors between row segments.
+    cross_corridor_m: 2.4
+    # Width of the corridor between the rows and the walls.
+    perimeter_m: 3.0
+    # Nominal height of a shelf unit.
+    unit_height_m: 2.2
+    # Number of shelf boards per unit.
+    shelf_levels: 6
+    # Depth of one shelf side (a row is two sides plus a back panel).
+    shelf_depth_m: 0.30
+    # Thickness of the back panel between the two sides of a row.
+    back_panel_m: 0.02
+    # Ceiling height.
+    ceiling_m: 3.2
+    # Distinct book arrangements repeated over the bays (1 = every bay alike).
+    n_book_templates: 3
+    # Chance a book of the template is missing in a given bay.
+    p_book_missing: 0.05
+    # Chance per shelf level of an empty 0.2-0.6 m run.
+    p_gap_run: 0.1
+    # Maximum random recess of book spines behind the shelf front.
+    book_setback_m: 0.02
+    # Chance per row segment that its units are taller or shorter than nominal.
+    p_unit_tall: 0.1
+    # Height change of such a taller/shorter unit.
+    unit_height_jitter_m: 0.4
+    # Carts, chairs, tables and box stacks placed off the drive lines.
+    n_objects: 20
+    # Tall unique kiosks or cabinets (each makes its neighbourhood less ambiguous).
+    n_landmarks: 0
+    # Boxes lying on top of the units, per row.
+    top_items_per_row: 2
+    # Boxes and cabinets against the walls.
+    wall_features: 10
+  # World seed for the training sequences (same family, different instance).
+  training_world_seed: 1007
+  # A spinning OS1-like LiDAR, cast against the world mesh with Open3D.
+  lidar:
+    # Vertical beams (64 by default; 128 for an OS1-128 pattern).
+    beams: 64
+    # Azimuth columns per revolution.
+    columns: 1024
+    # Uniform beam elevations between these angles, degrees.
+    vertical_fov_deg: [-22.5, 22.5]
+    # Returns closer than this are dropped, metres.
+    min_range_m: 0.5
+    # Returns farther than this are dropped, metres.
+    max_range_m: 50.0
+    # Gaussian range noise (1 sigma), metres.
+    range_noise_m: 0.02
+    # Random fraction of returns dropped.
+    dropout_rate: 0.01
+    # Sensor height above the floor, metres.
+    mount_height_m: 0.8
+  # How robot routes are drawn through the aisles.
+  route:
+    # Mean driving speed, m/s (sets the keyframe time stamps).
+    speed_mps: 1.0
+    # Relative amplitude of the smooth random speed profile.
+    speed_variation: 0.2
+    # Spacing of the dense reference trajectory, metres.
+    sample_spacing_m: 0.02
+    # Corners are rounded with a moving average over this length, metres.
+    corner_smoothing_m: 1.0
+    # Smooth random lateral offset from the lane centre (1 sigma), metres.
+    lateral_offset_sigma_m: 0.08
+    # Correlation length of that offset, metres.
+    lateral_offset_correlation_m: 3.0
+    # Chance to continue into an aisle rather than along a corridor at a junction.
+    aisle_preference: 0.6
+  # One entry per sequence name: route seed and length in metres.
+  routes:
+    lib01: {seed: 101, length_m: 90.0}
+    lib02: {seed: 102, length_m: 110.0}
+    lib03: {seed: 103, length_m: 125.0}
+    lib04: {seed: 104, length_m: 140.0}
+    lib05: {seed: 105, length_m: 180.0}
+    train01: {seed: 201, length_m: 150.0}
+    train02: {seed: 202, length_m: 150.0}
+    train03: {seed: 203, length_m: 150.0}
+  odometry:
+    # "drift" = integrated noisy keyframe motion (default, calibrated to the
+    # paper's odometry-only ATE); "kiss_icp" = KISS-ICP on a 10 Hz scan stream.
+    kind: drift
+    drift:
+      # Translation noise (1 sigma) per metre travelled, along both axes.
+      translation_noise_per_m: 0.01
+      # Yaw noise per keyframe step (1 sigma), degrees.
+      yaw_noise_deg: 0.1
+      # Magnitude of the per-sequence yaw bias, degrees per metre (random sign).
+      yaw_bias_deg_per_m: 0.02
+    kiss_icp:
+      # Frame spacing of the odometry stream (0.1 m = 10 Hz at 1 m/s).
+      frame_spacing_m: 0.1
+      # Largest yaw change between stream frames, degrees (30 deg/s at 10 Hz).
+      max_yaw_step_deg: 3.0
+      # KISS-ICP map voxel size, metres.
+      voxel_size_m: 0.5
+      # KISS-ICP maximum range, metres.
+      max_range_m: 50.0
+      # KISS-ICP minimum range, metres.
+      min_range_m: 0.5
+
+# Motion-based keyframe selection: a new keyframe after this much motion.
+keyframes:
+  # Translation since the last keyframe, metres.
+  min_translation_m: 0.5
+  # Or rotation since the last keyframe, degrees.
+  min_rotation_deg: 20.0
+
+# Reference labels (paper Sec. IV-B).
+labels:
+  # A reference loop pair is horizontally closer than this, metres.
+  loop_max_distance_m: 0.5
+  # ... with a relative SO(3) rotation below this, degrees.
+  loop_max_rotation_deg: 12.0
+  # ... at least this far apart in time, seconds.
+  loop_min_time_gap_s: 30.0
+  # ... and at least this far apart along the path, metres.
+  loop_min_path_gap_m: 3.0
+  # Keyframes are grouped into motion clusters of this path length, metres.
+  cluster_size_m: 0.25
+  # A candidate segment overlaps a reference segment with at least this many matched cluster pairs.
+  overlap_min_pairs: 5
+  # ... allowing gaps of up to this many clusters between matches.
+  overlap_max_gap: 2
+  # Hard negatives are reference-negative with |c_q - c_t| greater than this.
+  hard_negative_min_cluster_gap: 1
+
+# Retrieval front-end shared by every policy.
+retrieval:
+  # Candidates per query (top-M).
+  top_m: 4
+  # Database keyframes must be at least this many frames older than the query.
+  exclusion_frames: 25
+
+# The dataset's aliasing check: a crude ScanContext top-1 per query.
+aliasing:
+  # A query has a true revisit if an older keyframe (beyond the exclusion) lies this close, metres.
+  revisit_radius_m: 1.0
+  # Top-1 farther than this from the query is a wrong, look-alike place, metres.
+  wrong_far_m: 5.0
+  # ScanContext rings.
+  rings: 20
+  # ScanContext sectors.
+  sectors: 60
+  # ScanContext radius, metres (indoor: 20 m instead of the outdoor 80 m).
+  max_radius_m: 20.0
+
+# QCSA at the paper's main operating point (Sec. IV-B, implementation details).
+qcsa:
+  # Target hard-negative trigger level delta.
+  delta: 0.3
+  # Segment horizons h in [n_min, n_max].
+  horizon: [5, 11]
+  # Database traversal directions s (+1 forward, -1 reverse).
+  directions: [1, -1]
+  # LLR clipping range [l_min, l_max].
+  llr_clip: [-4.0, 4.0]
+  # Representative pairs of the selected segment checked by G-ICP.
+  representatives: [first, middle, last]
+  # After an acceptance, the same motion-cluster pair is suppressed for this many frames.
+  suppression_frames: 120
+
+# LLR ablation stages (Table V).
+llr_tests:
+  # Fixed Wald boundary: accept when the cumulative LLR reaches this (ln((1-beta)/alpha)).
+  accept_llr: 13.8
+  # ... reject when it falls to this (ln(beta/(1-alpha))).
+  reject_llr: -6.9
+  # Pair-level LOSO quantile level gamma (Stage 3).
+  pair_quantile_gamma: 0.99
+
+# The shared G-ICP gate.
+gate:
+  # Registration library: small_gicp (default) or open3d (reference).
+  backend: small_gicp
+  # Accept when registration fitness is at least this.
+  fitness_min: 0.7
+  # ... and inlier RMSE at most this, metres.
+  rmse_max_m: 0.15
+  # Voxel size of the registered clouds, metres.
+  voxel_m: 0.25
+  # Maximum correspondence distance, metres.
+  max_correspondence_m: 1.0
+  # Maximum G-ICP iterations.
+  max_iterations: 30
+
+# SE(2) pose-graph optimisation (GTSAM).
+pgo:
+  # Odometry between-factor sigma: [metres, degrees].
+  odometry_sigma: [0.05, 2.0]
+  # Loop-factor sigma: [metres, degrees].
+  loop_sigma: [0.10, 5.0]
+  # Levenberg-Marquardt budget of nonlinear function evaluations.
+  max_evaluations: 30
+
+# SeqSLAM baseline (Table IV).
+seqslam:
+  # Sequence length d_s, frames.
+  sequence_length: 10
+  # Local contrast-enhancement window R, frames.
+  contrast_window: 20
+  # Slowest trajectory velocity.
+  v_min: 0.8
+  # Fastest trajectory velocity.
+  v_max: 1.2
+
+# Sensitivity sweeps (Table III), one parameter at a time around the main point.
+sweeps:
+  # Values of delta.
+  delta: [0.20, 0.25, 0.30, 0.35, 0.40]
+  # Horizon ranges [n_min, n_max].
+  horizon: [[5, 7], [5, 9], [5, 11]]

@@ -1,0 +1,267 @@
+"""The typed pipeline configuration.
+
+``config/config.yaml`` is the single source of default values: the models here
+declare types and admissible ranges only, so every field is required and a key
+missing from the merged configuration is an error, never a silent fallback.
+
+Snakemake turns nested ``--config`` values into strings (``qcsa='{delta: 0.2}'``
+arrives as ``{'delta': '0.2'}``); validating in pydantic's lax mode converts them
+back, and :func:`validate_config` returns plain Python values to write back into
+Snakemake's ``config``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+Probability = Annotated[float, Field(ge=0, le=1)]
+PositiveInt = Annotated[int, Field(gt=0)]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+
+
+class ConfigError(ValueError):
+    """Invalid configuration: names the key path and the expected form."""
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------- data source
+
+
+class SourceConfig(Section):
+    kind: Literal["simulated"]
+
+
+class WorldConfig(Section):
+    seed: int
+    n_rows: Annotated[int, Field(ge=2)]
+    bays_per_segment: Annotated[list[PositiveInt], Field(min_length=1)]
+    bay_width_m: PositiveFloat
+    aisle_width_m: PositiveFloat
+    cross_corridor_m: PositiveFloat
+    perimeter_m: PositiveFloat
+    unit_height_m: PositiveFloat
+    shelf_levels: PositiveInt
+    shelf_depth_m: PositiveFloat
+    back_panel_m: PositiveFloat
+    ceiling_m: PositiveFloat
+    n_book_templates: PositiveInt
+    p_book_missing: Probability
+    p_gap_run: Probability
+    book_setback_m: NonNegativeFloat
+    p_unit_tall: Probability
+    unit_height_jitter_m: NonNegativeFloat
+    n_objects: NonNegativeInt
+    n_landmarks: NonNegativeInt
+    top_items_per_row: NonNegativeInt
+    wall_features: NonNegativeInt
+
+
+class LidarConfig(Section):
+    beams: PositiveInt
+    columns: PositiveInt
+    vertical_fov_deg: Annotated[list[float], Field(min_length=2, max_length=2)]
+    min_range_m: PositiveFloat
+    max_range_m: PositiveFloat
+    range_noise_m: NonNegativeFloat
+    dropout_rate: Probability
+    mount_height_m: PositiveFloat
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "LidarConfig":
+        low, high = self.vertical_fov_deg
+        if not -90.0 <= low < high <= 90.0:
+            raise ValueError("vertical_fov_deg must be [low, high] with -90 <= low < high <= 90")
+        if self.min_range_m >= self.max_range_m:
+            raise ValueError("min_range_m must be below max_range_m")
+        return self
+
+
+class RouteSpec(Section):
+    seed: int
+    length_m: PositiveFloat
+
+
+class RouteConfig(Section):
+    speed_mps: PositiveFloat
+    speed_variation: Probability
+    sample_spacing_m: PositiveFloat
+    corner_smoothing_m: PositiveFloat
+    lateral_offset_sigma_m: NonNegativeFloat
+    lateral_offset_correlation_m: PositiveFloat
+    aisle_preference: Probability
+
+
+class DriftOdometryConfig(Section):
+    translation_noise_per_m: NonNegativeFloat
+    yaw_noise_deg: NonNegativeFloat
+    yaw_bias_deg_per_m: NonNegativeFloat
+
+
+class KissIcpOdometryConfig(Section):
+    frame_spacing_m: PositiveFloat
+    max_yaw_step_deg: PositiveFloat
+    voxel_size_m: PositiveFloat
+    max_range_m: PositiveFloat
+    min_range_m: PositiveFloat
+
+
+class OdometryConfig(Section):
+    kind: Literal["drift", "kiss_icp"]
+    drift: DriftOdometryConfig
+    kiss_icp: KissIcpOdometryConfig
+
+
+class SimulationConfig(Section):
+    world: WorldConfig
+    training_world_seed: int
+    lidar: LidarConfig
+    route: RouteConfig
+    routes: dict[Name, RouteSpec]
+    odometry: OdometryConfig
+
+
+class KeyframeConfig(Section):
+    min_translation_m: PositiveFloat
+    min_rotation_deg: PositiveFloat
+
+
+# --------------------------------------------------------------------------- labels, retrieval
+
+
+class LabelsConfig(Section):
+    loop_max_distance_m: PositiveFloat
+    loop_max_rotation_deg: PositiveFloat
+    loop_min_time_gap_s: NonNegativeFloat
+    loop_min_path_gap_m: NonNegativeFloat
+    cluster_size_m: PositiveFloat
+    overlap_min_pairs: PositiveInt
+    overlap_max_gap: NonNegativeInt
+    hard_negative_min_cluster_gap: NonNegativeInt
+
+
+class RetrievalConfig(Section):
+    top_m: PositiveInt
+    exclusion_frames: NonNegativeInt
+
+
+class AliasingConfig(Section):
+    revisit_radius_m: PositiveFloat
+    wrong_far_m: PositiveFloat
+    rings: PositiveInt
+    sectors: PositiveInt
+    max_radius_m: PositiveFloat
+
+
+# --------------------------------------------------------------------------- method and back end
+
+
+class QcsaConfig(Section):
+    delta: Annotated[float, Field(gt=0, lt=1)]
+    horizon: Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]
+    directions: Annotated[list[Literal[1, -1]], Field(min_length=1)]
+    llr_clip: Annotated[list[float], Field(min_length=2, max_length=2)]
+    representatives: Annotated[list[Literal["first", "middle", "last"]], Field(min_length=1)]
+    suppression_frames: NonNegativeInt
+
+    @model_validator(mode="after")
+    def _bounds(self) -> "QcsaConfig":
+        if self.horizon[0] > self.horizon[1]:
+            raise ValueError("horizon must be [n_min, n_max] with n_min <= n_max")
+        if self.llr_clip[0] >= self.llr_clip[1]:
+            raise ValueError("llr_clip must be [low, high] with low < high")
+        return self
+
+
+class LlrTestConfig(Section):
+    accept_llr: float
+    reject_llr: float
+    pair_quantile_gamma: Annotated[float, Field(gt=0, lt=1)]
+
+
+class GateConfig(Section):
+    backend: Literal["small_gicp", "open3d"]
+    fitness_min: Probability
+    rmse_max_m: PositiveFloat
+    voxel_m: PositiveFloat
+    max_correspondence_m: PositiveFloat
+    max_iterations: PositiveInt
+
+
+class PgoConfig(Section):
+    odometry_sigma: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    loop_sigma: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    max_evaluations: PositiveInt
+
+
+class SeqSlamConfig(Section):
+    sequence_length: PositiveInt
+    contrast_window: PositiveInt
+    v_min: PositiveFloat
+    v_max: PositiveFloat
+
+
+class SweepsConfig(Section):
+    delta: list[Annotated[float, Field(gt=0, lt=1)]]
+    horizon: list[Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]]
+
+
+# --------------------------------------------------------------------------- the whole pipeline
+
+
+class PipelineConfig(Section):
+    dataset: Name
+    paper_tables_dir: str
+    source: SourceConfig
+    sequences: Annotated[list[Name], Field(min_length=1)]
+    training_sequences: list[Name]
+    simulation: SimulationConfig
+    keyframes: KeyframeConfig
+    labels: LabelsConfig
+    retrieval: RetrievalConfig
+    aliasing: AliasingConfig
+    qcsa: QcsaConfig
+    llr_tests: LlrTestConfig
+    gate: GateConfig
+    pgo: PgoConfig
+    seqslam: SeqSlamConfig
+    sweeps: SweepsConfig
+
+    @model_validator(mode="after")
+    def _sequences(self) -> "PipelineConfig":
+        names = self.sequences + self.training_sequences
+        if len(set(names)) != len(names):
+            raise ValueError("sequences and training_sequences must be unique and disjoint")
+        if self.source.kind == "simulated":
+            missing = [n for n in names if n not in self.simulation.routes]
+            if missing:
+                raise ValueError(
+                    f"simulated sequences {missing} have no entry in simulation.routes "
+                    "(expected simulation.routes.<name>: {seed: <int>, length_m: <float>})"
+                )
+        return self
+
+
+def _format_error(error: dict[str, Any]) -> str:
+    path = ".".join(str(part) for part in error["loc"]) or "<root>"
+    if error["type"] == "extra_forbidden":
+        return f"config key '{path}': unknown key (check the spelling against config/config.yaml)"
+    if error["type"] == "missing":
+        return f"config key '{path}': missing (every key of config/config.yaml is required)"
+    return f"config key '{path}': {error['msg']} (got {error['input']!r})"
+
+
+def validate_config(raw: dict[str, Any]) -> PipelineConfig:
+    """Validate a merged Snakemake config; raise :class:`ConfigError` naming each bad key."""
+    try:
+        return PipelineConfig.model_validate(raw)
+    except ValidationError as exc:
+        lines = [_format_error(e) for e in exc.errors(include_url=False)]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines)) from None

@@ -1,0 +1,77 @@
+"""The interface every data source implements, and its conversion to the standard format."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.keyframes import select_keyframes
+from qcsa.io.scans import PointCloudWriter
+from qcsa.io.sequence import keyframe_table, write_keyframes
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One LiDAR frame of a source stream.
+
+    ``points`` is float32 (n, 3) or (n, 4) in the sensor frame (metres);
+    ``ref_pose`` and ``odo_pose`` are (7,) sensor poses (x, y, z, qw, qx, qy, qz);
+    ``stamp`` is in seconds.
+    """
+
+    frame_id: int
+    stamp: float
+    points: np.ndarray
+    ref_pose: np.ndarray
+    odo_pose: np.ndarray
+
+
+class SequenceReader(ABC):
+    """A source of time-stamped frames with reference and odometry poses.
+
+    Real-data readers (KITTI, MulRan, HeLiPR, ROS bags) implement
+    :meth:`poses` cheaply (no scans loaded) and :meth:`frames` for the scans of
+    selected frames; :func:`import_sequence` turns any reader into the standard
+    sequence format.
+    """
+
+    #: Where the data comes from, used in error messages.
+    source: Path
+
+    @abstractmethod
+    def poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(frame_ids (N,), stamps (N,), ref poses (N, 7), odometry poses (N, 7)) of every frame."""
+
+    @abstractmethod
+    def frames(self, frame_ids: np.ndarray) -> Iterator[Frame]:
+        """The frames with the given ids, in order."""
+
+
+def import_sequence(
+    reader: SequenceReader, out_dir: str | Path, min_translation_m: float, min_rotation_deg: float
+) -> int:
+    """Select keyframes on the reader's odometry and write the standard format; returns the count.
+
+    Keyframes are chosen from the odometry, not the reference, because that is
+    what a robot deciding online has.
+    """
+    out_dir = Path(out_dir)
+    frame_ids, stamps, ref, odo = reader.poses()
+    if len(frame_ids) == 0:
+        raise SequenceFormatError(f"{reader.source}: no frames")
+    if (np.diff(stamps) <= 0).any():
+        bad = int(np.argmax(np.diff(stamps) <= 0)) + 1
+        raise SequenceFormatError(f"{reader.source}: timestamps not strictly increasing at frame {bad}")
+    keep = select_keyframes(odo[:, :3], odo[:, 3:], min_translation_m, min_rotation_deg)
+    writer = PointCloudWriter(out_dir / "scans")
+    for frame in reader.frames(frame_ids[keep]):
+        writer.append(frame.points)
+    writer.close()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_keyframes(keyframe_table(frame_ids[keep], stamps[keep], ref[keep], odo[keep]), out_dir / "keyframes.parquet")
+    return len(keep)

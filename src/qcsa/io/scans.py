@@ -1,0 +1,185 @@
+"""Per-keyframe scans of the standard sequence format.
+
+Two layouts share one interface (:class:`ScanStore`); both are memory-mapped,
+so loading one scan reads only that scan from disk.
+
+* Organised scans (spinning LiDAR range images)::
+
+      scans/ranges.npy   uint16 (N, H, W) range in millimetres, 0 = no return
+      scans/beams.npz    elevation (H,) and azimuth (W,) of each beam/column, radians
+
+  The point of pixel (i, j) with range r is
+  ``r * (cos e_i cos a_j, cos e_i sin a_j, sin e_i)`` in the sensor frame.
+  Millimetre quantisation keeps every range to within 0.5 mm.
+
+* Unorganised point clouds (real-data readers)::
+
+      scans/points.npy   float32 (total, 3) or (total, 4): x, y, z[, intensity], metres
+      scans/offsets.npy  int64 (N + 1,): scan k is points[offsets[k]:offsets[k + 1]]
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from pathlib import Path
+
+import numpy as np
+
+from qcsa.io.errors import SequenceFormatError
+
+MILLIMETRE = 1e-3
+
+
+class ScanStore(ABC):
+    """Random access to the keyframe scans of one sequence."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    @abstractmethod
+    def __len__(self) -> int: ...
+
+    @abstractmethod
+    def load(self, k: int) -> np.ndarray:
+        """Scan k as float32 (n, 3) points in the sensor frame, metres."""
+
+    def _check_index(self, k: int) -> None:
+        if not 0 <= k < len(self):
+            raise IndexError(f"{self.folder}: scan {k} out of range 0..{len(self) - 1}")
+
+
+class RangeImageScans(ScanStore):
+    """Organised scans stored as uint16 millimetre range images."""
+
+    def __init__(self, folder: Path):
+        super().__init__(folder)
+        ranges_path, beams_path = folder / "ranges.npy", folder / "beams.npz"
+        self.ranges = np.load(ranges_path, mmap_mode="r")
+        if self.ranges.ndim != 3 or self.ranges.dtype != np.uint16:
+            raise SequenceFormatError(
+                f"{ranges_path}: expected uint16 (N, H, W), got {self.ranges.dtype} {self.ranges.shape}"
+            )
+        with np.load(beams_path) as beams:
+            self.elevation = np.asarray(beams["elevation"], dtype=np.float64)
+            self.azimuth = np.asarray(beams["azimuth"], dtype=np.float64)
+        _, height, width = self.ranges.shape
+        if self.elevation.shape != (height,) or self.azimuth.shape != (width,):
+            raise SequenceFormatError(
+                f"{beams_path}: elevation {self.elevation.shape} / azimuth {self.azimuth.shape} "
+                f"do not match range images of {height}x{width}"
+            )
+        if not (np.isfinite(self.elevation).all() and np.isfinite(self.azimuth).all()):
+            raise SequenceFormatError(f"{beams_path}: non-finite beam angles")
+        cos_e = np.cos(self.elevation)[:, None]
+        self._directions = np.stack(
+            [
+                cos_e * np.cos(self.azimuth)[None, :],
+                cos_e * np.sin(self.azimuth)[None, :],
+                np.broadcast_to(np.sin(self.elevation)[:, None], (height, width)),
+            ],
+            axis=-1,
+        ).astype(np.float32)
+
+    def __len__(self) -> int:
+        return self.ranges.shape[0]
+
+    def load_range_image(self, k: int) -> np.ndarray:
+        """Range image k as float32 (H, W) metres, 0 where there is no return."""
+        self._check_index(k)
+        return np.asarray(self.ranges[k], dtype=np.float32) * np.float32(MILLIMETRE)
+
+    def load(self, k: int) -> np.ndarray:
+        ranges = self.load_range_image(k)
+        valid = ranges > 0
+        return self._directions[valid] * ranges[valid][:, None]
+
+
+class PointCloudScans(ScanStore):
+    """Unorganised scans concatenated in one float32 array with offsets."""
+
+    def __init__(self, folder: Path):
+        super().__init__(folder)
+        points_path, offsets_path = folder / "points.npy", folder / "offsets.npy"
+        self.points = np.load(points_path, mmap_mode="r")
+        self.offsets = np.load(offsets_path)
+        if self.points.ndim != 2 or self.points.shape[1] not in (3, 4) or self.points.dtype != np.float32:
+            raise SequenceFormatError(
+                f"{points_path}: expected float32 (total, 3|4), got {self.points.dtype} {self.points.shape}"
+            )
+        if (
+            self.offsets.ndim != 1
+            or len(self.offsets) < 2
+            or self.offsets[0] != 0
+            or self.offsets[-1] != len(self.points)
+            or (np.diff(self.offsets) < 0).any()
+        ):
+            raise SequenceFormatError(
+                f"{offsets_path}: offsets must rise from 0 to the number of points ({len(self.points)})"
+            )
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def load(self, k: int) -> np.ndarray:
+        self._check_index(k)
+        points = np.asarray(self.points[self.offsets[k] : self.offsets[k + 1], :3], dtype=np.float32)
+        if not np.isfinite(points).all():
+            raise SequenceFormatError(f"{self.folder / 'points.npy'}: non-finite point in scan {k}")
+        return points
+
+
+def open_scans(folder: str | Path) -> ScanStore:
+    """Open a scan folder in whichever of the two layouts it holds."""
+    folder = Path(folder)
+    if (folder / "ranges.npy").is_file():
+        return RangeImageScans(folder)
+    if (folder / "points.npy").is_file():
+        return PointCloudScans(folder)
+    raise SequenceFormatError(f"{folder}: no ranges.npy or points.npy scan store")
+
+
+class RangeImageWriter:
+    """Fill a range-image scan store one keyframe at a time."""
+
+    def __init__(self, folder: str | Path, count: int, elevation: np.ndarray, azimuth: np.ndarray):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        np.savez(self.folder / "beams.npz", elevation=np.asarray(elevation), azimuth=np.asarray(azimuth))
+        self._ranges = np.lib.format.open_memmap(
+            self.folder / "ranges.npy", mode="w+", dtype=np.uint16, shape=(count, len(elevation), len(azimuth))
+        )
+
+    def write(self, k: int, ranges_m: np.ndarray) -> None:
+        """Store range image k given in metres (0 or NaN = no return)."""
+        millimetres = np.nan_to_num(np.asarray(ranges_m, dtype=np.float64), nan=0.0) / MILLIMETRE
+        if (millimetres > np.iinfo(np.uint16).max).any():
+            raise ValueError("ranges beyond 65.535 m do not fit the uint16 millimetre format")
+        self._ranges[k] = np.rint(millimetres).astype(np.uint16)
+
+    def close(self) -> None:
+        self._ranges.flush()
+        del self._ranges
+
+
+class PointCloudWriter:
+    """Collect unorganised scans and write the concatenated store at the end."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        self._scans: list[np.ndarray] = []
+
+    def append(self, points: np.ndarray) -> None:
+        points = np.asarray(points, dtype=np.float32)
+        if points.ndim != 2 or points.shape[1] not in (3, 4):
+            raise ValueError(f"scan must be (n, 3) or (n, 4), got {points.shape}")
+        if self._scans and points.shape[1] != self._scans[0].shape[1]:
+            raise ValueError("all scans of a sequence must have the same number of columns")
+        self._scans.append(points)
+
+    def close(self) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        offsets = np.concatenate([[0], np.cumsum([len(s) for s in self._scans])]).astype(np.int64)
+        width = self._scans[0].shape[1] if self._scans else 3
+        points = np.concatenate(self._scans) if self._scans else np.zeros((0, width), np.float32)
+        np.save(self.folder / "points.npy", points)
+        np.save(self.folder / "offsets.npy", offsets)

@@ -1,0 +1,102 @@
+"""Pose conventions shared by every stage.
+
+Quaternions are stored as ``(w, x, y, z)`` with unit norm; angles are radians
+unless a name ends in ``_deg``; positions are metres. A planar pose is an
+``(x, y, yaw)`` row. Every function is vectorised over a leading axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def yaw_to_quaternion(yaw: np.ndarray) -> np.ndarray:
+    """(N,) yaw about +z -> (N, 4) quaternions (w, x, y, z)."""
+    half = 0.5 * np.asarray(yaw, dtype=np.float64)
+    zeros = np.zeros_like(half)
+    return np.stack([np.cos(half), zeros, zeros, np.sin(half)], axis=-1)
+
+
+def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(N, 4) quaternions (w, x, y, z) -> (N, 3, 3) rotation matrices."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+def quaternion_to_yaw(q: np.ndarray) -> np.ndarray:
+    """(N, 4) quaternions -> (N,) heading of the rotated x axis in the xy plane."""
+    rot = quaternion_to_matrix(q)
+    return np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
+
+
+def rotation_angle_between(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """Geodesic SO(3) angle (radians, in [0, pi]) between rotations q_a and q_b.
+
+    Broadcasts over leading axes, so ``q_a[:, None]`` against ``q_b[None]`` gives
+    the full pairwise matrix.
+    """
+    q_a = np.asarray(q_a, dtype=np.float64)
+    q_b = np.asarray(q_b, dtype=np.float64)
+    q_a = q_a / np.linalg.norm(q_a, axis=-1, keepdims=True)
+    q_b = q_b / np.linalg.norm(q_b, axis=-1, keepdims=True)
+    dot = np.abs(np.sum(q_a * q_b, axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+def path_length(positions: np.ndarray) -> np.ndarray:
+    """(N, D) positions -> (N,) cumulative travelled distance from the first one, metres."""
+    positions = np.asarray(positions, dtype=np.float64)
+    steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def se2_relative(pose_a: np.ndarray, pose_b: np.ndarray) -> np.ndarray:
+    """Pose of b expressed in the frame of a, for (..., 3) planar poses (x, y, yaw)."""
+    pose_a = np.asarray(pose_a, dtype=np.float64)
+    pose_b = np.asarray(pose_b, dtype=np.float64)
+    dx = pose_b[..., 0] - pose_a[..., 0]
+    dy = pose_b[..., 1] - pose_a[..., 1]
+    c, s = np.cos(pose_a[..., 2]), np.sin(pose_a[..., 2])
+    return np.stack(
+        [c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose_b[..., 2] - pose_a[..., 2])], axis=-1
+    )
+
+
+def se2_compose(pose_a: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Pose a followed by the relative motion delta (both (..., 3) planar poses)."""
+    pose_a = np.asarray(pose_a, dtype=np.float64)
+    delta = np.asarray(delta, dtype=np.float64)
+    c, s = np.cos(pose_a[..., 2]), np.sin(pose_a[..., 2])
+    return np.stack(
+        [
+            pose_a[..., 0] + c * delta[..., 0] - s * delta[..., 1],
+            pose_a[..., 1] + s * delta[..., 0] + c * delta[..., 1],
+            wrap_angle(pose_a[..., 2] + delta[..., 2]),
+        ],
+        axis=-1,
+    )
+
+
+def se2_integrate(start: np.ndarray, deltas: np.ndarray) -> np.ndarray:
+    """Chain (N-1, 3) relative motions from a (3,) start pose -> (N, 3) poses."""
+    start = np.asarray(start, dtype=np.float64)
+    deltas = np.asarray(deltas, dtype=np.float64).reshape(-1, 3)
+    yaw = start[2] + np.concatenate([[0.0], np.cumsum(deltas[:, 2])])
+    c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
+    steps = np.stack([c * deltas[:, 0] - s * deltas[:, 1], s * deltas[:, 0] + c * deltas[:, 1]], -1)
+    xy = start[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+    return np.column_stack([xy, wrap_angle(yaw)])

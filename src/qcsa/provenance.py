@@ -1,0 +1,88 @@
+"""Which package sources a pipeline script depends on, as one hash.
+
+Snakemake reruns a job when its script changes but not when a module the
+script imports changes. Rules therefore carry, as a param, a hash of the
+``qcsa`` modules their script imports (directly or transitively), so a code
+change reruns exactly the jobs whose code it touches.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+from pathlib import Path
+
+PACKAGE = "qcsa"
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _module_file(module: str) -> Path | None:
+    """Source file of a ``qcsa`` module name, or None if it is not one."""
+    parts = module.split(".")
+    if parts[0] != PACKAGE:
+        return None
+    base = PACKAGE_DIR.joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _module_name(path: Path) -> str:
+    relative = path.relative_to(PACKAGE_DIR).with_suffix("")
+    parts = [PACKAGE, *relative.parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Absolute module names a source file imports (``from a import b`` yields a and a.b)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    package = _module_name(path) if path.name == "__init__.py" else _module_name(path).rpartition(".")[0]
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
+                module = f"{base}.{node.module}" if node.module else base
+            else:
+                module = node.module or ""
+            names.add(module)
+            names.update(f"{module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def _with_parents(module: str) -> list[str]:
+    parts = module.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts) + 1)]
+
+
+def dependency_files(script: str | Path) -> list[Path]:
+    """Package source files a script needs, following imports inside ``qcsa``."""
+    script = Path(script)
+    tree = ast.parse(script.read_text(), filename=str(script))
+    pending: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            pending.extend(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            pending.append(node.module)
+            pending.extend(f"{node.module}.{alias.name}" for alias in node.names)
+    seen: set[Path] = set()
+    while pending:
+        for name in _with_parents(pending.pop()):
+            path = _module_file(name)
+            if path is not None and path not in seen:
+                seen.add(path)
+                pending.extend(_imports(path))
+    return sorted(seen)
+
+
+def code_hash(script: str | Path) -> str:
+    """Short SHA-256 over the package sources the script depends on."""
+    digest = hashlib.sha256()
+    for path in dependency_files(script):
+        digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]

@@ -1,0 +1,1 @@
+"""Tables (LaTeX + tidy CSV) and figures."""

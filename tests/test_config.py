@@ -1,0 +1,82 @@
+import copy
+import re
+
+import pytest
+import tomllib
+import yaml
+
+from qcsa.config import ConfigError, validate_config
+from tests.conftest import ROOT
+
+
+def test_default_and_test_configs_validate(default_config):
+    validate_config(default_config)
+    overlay = yaml.safe_load((ROOT / "config" / "test.yaml").read_text())
+    merged = copy.deepcopy(default_config)
+    _deep_merge(merged, overlay)
+    config = validate_config(merged)
+    assert config.sequences == overlay["sequences"]
+
+
+def _deep_merge(base: dict, overlay: dict) -> None:
+    """Snakemake's merge: mappings merge recursively, everything else is replaced."""
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _deep_merge(base[key], value)
+        else:
+            base[key] = value
+
+
+def test_string_overrides_are_typed(default_config):
+    # Snakemake delivers nested --config values as strings.
+    default_config["qcsa"]["delta"] = "0.2"
+    default_config["qcsa"]["horizon"] = ["5", "9"]
+    config = validate_config(default_config)
+    assert config.qcsa.delta == 0.2 and isinstance(config.qcsa.delta, float)
+    assert config.qcsa.horizon == [5, 9]
+    assert type(config.model_dump()["qcsa"]["delta"]) is float
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (("qcsa", "delta"), "high", r"qcsa\.delta': Input should be a valid number"),
+        (("qcsa", "delta"), 1.5, r"qcsa\.delta': Input should be less than 1"),
+        (("simulation", "lidar", "beams"), 0, r"simulation\.lidar\.beams': Input should be greater than 0"),
+        (("qcsa", "representatives"), ["first", "centre"], r"qcsa\.representatives\.1'"),
+        (("gate", "backend"), "icp", r"gate\.backend': Input should be 'small_gicp' or 'open3d'"),
+        (("qcsa", "horizon"), [9, 5], r"qcsa': Value error, horizon must be \[n_min, n_max\]"),
+    ],
+)
+def test_bad_values_name_the_key(default_config, path, value, message):
+    node = default_config
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(ConfigError, match=message):
+        validate_config(default_config)
+
+
+def test_unknown_and_missing_keys(default_config):
+    default_config["qcsa"]["dleta"] = 0.2
+    del default_config["labels"]["cluster_size_m"]
+    with pytest.raises(ConfigError) as error:
+        validate_config(default_config)
+    text = str(error.value)
+    assert "'qcsa.dleta': unknown key" in text
+    assert "'labels.cluster_size_m': missing" in text
+
+
+def test_simulated_sequences_need_routes(default_config):
+    default_config["sequences"] = ["lib01", "nowhere"]
+    with pytest.raises(ConfigError, match=r"\['nowhere'\] have no entry in simulation\.routes"):
+        validate_config(default_config)
+
+
+def test_conda_env_mirrors_pyproject_pins():
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    pins = set(pyproject["dependencies"]) | set(pyproject["optional-dependencies"]["test"])
+    conda = yaml.safe_load((ROOT / "envs" / "qcsa.yaml").read_text())
+    pip_section = next(d["pip"] for d in conda["dependencies"] if isinstance(d, dict))
+    assert set(pip_section) == pins
+    assert all(re.fullmatch(r"[A-Za-z0-9_.-]+==[0-9][0-9A-Za-z.]*", pin) for pin in pins)

@@ -1,0 +1,38 @@
+import numpy as np
+
+from qcsa.poses import (
+    quaternion_to_matrix,
+    quaternion_to_yaw,
+    rotation_angle_between,
+    se2_compose,
+    se2_integrate,
+    se2_relative,
+    yaw_to_quaternion,
+)
+
+
+def test_yaw_round_trip_and_matrix():
+    yaw = np.array([-3.0, -1.0, 0.0, 0.5, 3.0])
+    q = yaw_to_quaternion(yaw)
+    np.testing.assert_allclose(quaternion_to_yaw(q), yaw, atol=1e-12)
+    rot = quaternion_to_matrix(q[3:4])[0]
+    np.testing.assert_allclose(rot[:2, :2], [[np.cos(0.5), -np.sin(0.5)], [np.sin(0.5), np.cos(0.5)]])
+
+
+def test_rotation_angle_is_geodesic():
+    a = yaw_to_quaternion(np.array([0.1]))
+    b = yaw_to_quaternion(np.array([0.1 + np.deg2rad(13.0)]))
+    np.testing.assert_allclose(rotation_angle_between(a, b), rotation_angle_between(b, a))
+    np.testing.assert_allclose(np.rad2deg(rotation_angle_between(a, b)), 13.0)
+    # q and -q are the same rotation.
+    np.testing.assert_allclose(rotation_angle_between(a, -a), 0.0, atol=1e-6)
+
+
+def test_se2_relative_compose_integrate_agree():
+    rng = np.random.default_rng(0)
+    poses = np.column_stack([rng.normal(size=(20, 2)) * 5, rng.uniform(-np.pi, np.pi, 20)])
+    deltas = se2_relative(poses[:-1], poses[1:])
+    np.testing.assert_allclose(se2_compose(poses[:-1], deltas), poses[1:], atol=1e-9)
+    np.testing.assert_allclose(se2_integrate(poses[0], deltas), poses, atol=1e-9)
+    # Hand case: one metre forward after facing +y lands at (0, 1).
+    np.testing.assert_allclose(se2_compose(np.array([0, 0, np.pi / 2]), np.array([1, 0, 0])), [0, 1, np.pi / 2], atol=1e-12)

@@ -1,0 +1,100 @@
+import numpy as np
+
+from qcsa.descriptors import ScanContext
+from qcsa.scores import exclusion_mask, retrieval_quality, score_matrix, top_m
+
+
+def _reference_distance(q, c):
+    """Plain per-shift, per-column ScanContext distance (IROS'18 eq. 5/6)."""
+    best, best_shift = 1.0, 0
+    sectors = q.shape[1]
+    for shift in range(sectors):
+        cosines = []
+        for j in range(sectors):
+            a, b = q[:, j], c[:, (j + shift) % sectors]
+            if np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
+                cosines.append(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+        if cosines and 1 - np.mean(cosines) < best - 1e-9:
+            best, best_shift = 1 - np.mean(cosines), shift
+    return best, best_shift
+
+
+def test_scan_context_hand_case():
+    sc = ScanContext(rings=20, sectors=60, max_radius_m=20.0, height_offset_m=0.8)
+    points = np.array(
+        [
+            [1.5, 0.0, 0.2],  # ring 1, sector 0, height 1.0
+            [1.5, 0.01, 0.5],  # same bin, higher: 1.3 wins
+            [0.0, 3.0, 0.0],  # 90 deg -> sector 15, ring 3, height 0.8
+            [-2.0, -0.01, -1.0],  # below the floor: clipped to the empty value 0
+            [25.0, 0.0, 1.0],  # beyond max radius: dropped
+        ],
+        dtype=np.float32,
+    )
+    context = sc.compute(points)
+    expected = np.zeros((20, 60), np.float32)
+    expected[1, 0] = 1.3
+    expected[3, 15] = 0.8
+    np.testing.assert_allclose(context, expected, atol=1e-6)
+
+
+def test_rotated_scan_scores_zero_with_the_right_yaw():
+    rng = np.random.default_rng(3)
+    sc = ScanContext(rings=10, sectors=60, max_radius_m=20.0, height_offset_m=0.8)
+    points = rng.uniform(-15, 15, (4000, 3)).astype(np.float32)
+    base = sc.compute(points)
+    for k in (1, 7, 30, 59):
+        rotated = np.roll(base, k, axis=1)  # the scan rotated by +k sectors
+        distance, yaw = sc.distances(rotated[None], base[None])
+        assert distance[0, 0] < 1e-6
+        np.testing.assert_allclose(np.mod(yaw[0, 0], 2 * np.pi), np.mod(k * 2 * np.pi / 60, 2 * np.pi), atol=1e-9)
+
+
+def test_batched_distances_equal_pairwise_reference():
+    rng = np.random.default_rng(4)
+    sc = ScanContext(rings=6, sectors=12, max_radius_m=10.0, height_offset_m=0.0)
+    contexts = rng.uniform(0, 3, (7, 6, 12)).astype(np.float32)
+    contexts[contexts < 1.2] = 0.0  # sparse, with empty columns
+    contexts[2, :, :5] = 0.0
+    distance, yaw = sc.distances(contexts, contexts[::-1])
+    for i in range(7):
+        for j in range(7):
+            expected, shift = _reference_distance(contexts[i], contexts[::-1][j])
+            np.testing.assert_allclose(distance[i, j], expected, atol=1e-5)
+            assert np.isclose(np.mod(-shift * 2 * np.pi / 12 + np.pi, 2 * np.pi) - np.pi, yaw[i, j])
+
+
+def test_exclusion_and_top_m():
+    mask = exclusion_mask(5, 2)
+    assert mask[4, 2] and not mask[4, 3] and not mask[1, 0] and mask[2, 0]
+    scores = np.array(
+        [
+            [np.nan, np.nan, np.nan, np.nan],
+            [np.nan, np.nan, np.nan, np.nan],
+            [0.5, np.nan, np.nan, np.nan],
+            [0.3, 0.1, np.nan, np.nan],
+        ],
+        dtype=np.float32,
+    )
+    idx, best = top_m(scores, 2)
+    np.testing.assert_array_equal(idx, [[-1, -1], [-1, -1], [0, -1], [1, 0]])
+    np.testing.assert_allclose(best[3], [0.1, 0.3])
+    assert np.isnan(best[2, 1])
+
+
+def test_score_matrix_masks_the_recent_past():
+    sc = ScanContext(rings=4, sectors=8, max_radius_m=10.0, height_offset_m=0.0)
+    contexts = np.random.default_rng(0).uniform(0, 1, (6, 4, 8)).astype(np.float32)
+    scores, yaw = score_matrix(sc, contexts, exclusion=3)
+    assert np.isnan(scores[2]).all() and np.isfinite(scores[5, :3]).all() and np.isnan(scores[5, 3:]).all()
+    assert np.isnan(yaw[4, 2])
+
+
+def test_retrieval_quality_hand_case():
+    # Keyframes on a line; queries 4 and 5 revisit keyframes 0 and 1, query 3 has no revisit.
+    xy = np.array([[0, 0], [1, 0], [20, 0], [40, 0], [0.4, 0], [30, 0]], dtype=float)
+    xy[5] = [1.2, 0]
+    top1 = np.array([-1, -1, 0, 0, 0, 2])  # q4 correct (0.4 m), q5 wrong and far (18.8 m)
+    quality = retrieval_quality(xy, top1, exclusion=2, revisit_radius_m=1.0, wrong_far_m=5.0)
+    assert quality.revisit_queries == 2
+    assert quality.recall_at_1 == 0.5 and quality.wrong_far_top1 == 0.5

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Create the virtual environment and install the pinned dependencies.
+# Usage: tools/setup.sh <venv-dir> <python-3.11-interpreter>
+set -euo pipefail
+venv=$1
+python=$2
+
+if ! "$python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
+  echo "error: $python is not Python 3.11 (set PYTHON=/path/to/python3.11)" >&2
+  exit 1
+fi
+
+# Open3D needs the system library libusb-1.0 at import time.
+if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+  if command -v apt-get >/dev/null 2>&1; then
+    sudo=""
+    if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+    echo "installing libusb-1.0-0 (needed by Open3D)"
+    $sudo apt-get update -qq
+    $sudo apt-get install -y -qq libusb-1.0-0
+  else
+    echo "warning: libusb-1.0 is missing and apt-get is not available; install it for Open3D" >&2
+  fi
+fi
+
+if [ ! -x "$venv/bin/python" ]; then
+  "$python" -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --upgrade pip
+# torch==2.13.0 is pinned in pyproject.toml: the CPU build (any other version pulls CUDA).
+"$venv/bin/python" -m pip install --quiet -e '.[test]'

@@ -1,0 +1,18 @@
+# Reference labels (paper Sec. IV-B).
+
+
+rule reference_labels:
+    """Reference loop pairs, motion clusters and reference segments of one sequence."""
+    input:
+        keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
+    output:
+        f"{RESULTS}/labels/{{seq}}.npz",
+    params:
+        labels=config["labels"],
+        code=code("reference_labels.py"),
+    log:
+        f"{LOGS}/reference_labels/{{seq}}.log",
+    message:
+        "--- Computing reference labels of {wildcards.seq}."
+    script:
+        "../scripts/reference_labels.py"
