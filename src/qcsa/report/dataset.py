@@ -1,0 +1,69 @@
+"""The dataset table: per-sequence statistics of the evaluation sequences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from qcsa.io import planar_poses
+from qcsa.labels import ReferenceLabels
+from qcsa.metrics import ate_xy_rmse, max_xy_error
+from qcsa.poses import path_length
+from qcsa.report.tables import Column
+from qcsa.scores import RetrievalQuality
+
+DATASET_COLUMNS = [
+    Column("seq", "Seq.", "l"),
+    Column("keyframes", "KFs", fmt="{:d}"),
+    Column("length_m", "Length [m]", fmt="{:.1f}"),
+    Column("duration_s", "Duration [s]", fmt="{:.0f}"),
+    Column("ref_loop_pairs", "Ref. loops", fmt="{:d}"),
+    Column("ref_segments", "Ref. seg.", fmt="{:d}"),
+    Column("pos_cluster_pairs", "Pos. cl. pairs", fmt="{:d}"),
+    Column("odom_ate_m", "Odom. ATE [m]", fmt="{:.3f}"),
+    Column("odom_max_error_m", "Odom. max [m]", fmt="{:.2f}"),
+    Column("revisit_queries", "Revisit q.", fmt="{:d}"),
+    Column("alias_rate", "SC far top-1", fmt="{:.3f}"),
+]
+
+
+def sequence_statistics(
+    name: str, keyframes: pd.DataFrame, labels: ReferenceLabels, aliasing: RetrievalQuality
+) -> dict:
+    """One row of the dataset table (lengths in metres, durations in seconds)."""
+    reference = planar_poses(keyframes, "ref")
+    odometry = planar_poses(keyframes, "odo")
+    return {
+        "seq": name,
+        "keyframes": len(keyframes),
+        "length_m": float(path_length(keyframes[["ref_x", "ref_y", "ref_z"]].to_numpy())[-1]),
+        "duration_s": float(keyframes["stamp"].iloc[-1] - keyframes["stamp"].iloc[0]),
+        "ref_loop_pairs": len(labels.loop_pairs),
+        "ref_segments": labels.n_segments,
+        "pos_cluster_pairs": len(labels.positive_cluster_pairs),
+        "odom_ate_m": ate_xy_rmse(reference[:, :2], odometry[:, :2]),
+        "odom_max_error_m": max_xy_error(reference[:, :2], odometry[:, :2]),
+        "revisit_queries": aliasing.revisit_queries,
+        "alias_rate": aliasing.wrong_far_top1,
+        "sc_recall_at_1": aliasing.recall_at_1,
+    }
+
+
+SUMMED = ("keyframes", "length_m", "duration_s", "ref_loop_pairs", "ref_segments", "pos_cluster_pairs", "revisit_queries")
+
+
+def dataset_summary(rows: pd.DataFrame) -> pd.DataFrame:
+    """The "All" row: counts and lengths summed, odometry ATE averaged over sequences,
+    odometry max error the worst sequence's, retrieval rates pooled over revisit queries."""
+    summary = {column: rows[column].sum() for column in SUMMED}
+    summary |= {
+        "seq": "All",
+        "odom_ate_m": rows["odom_ate_m"].mean(),
+        "odom_max_error_m": rows["odom_max_error_m"].max(),
+    }
+    queries = rows["revisit_queries"].to_numpy()
+    for column in ("alias_rate", "sc_recall_at_1"):
+        rates = rows[column].to_numpy()
+        has = queries > 0
+        summary[column] = float(np.sum(rates[has] * queries[has]) / queries.sum()) if queries.sum() else np.nan
+    return pd.DataFrame([summary])[rows.columns]
