@@ -16,8 +16,8 @@ def snakemake(workdir, *args):
         sys.executable, "-m", "snakemake", "-j2",
         "--snakefile", str(ROOT / "Snakefile"),
         "--directory", str(workdir),
-        "--configfile", str(ROOT / "config" / "test.yaml"),
         *args,
+        "--configfile", str(ROOT / "config" / "test.yaml"),  # last: it takes several values
     ]  # fmt: skip
     return subprocess.run(command, capture_output=True, text=True, timeout=900)
 
