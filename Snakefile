@@ -4,6 +4,8 @@
 #   sequences/<seq>/{keyframes.parquet,scans/}   standard sequence format
 #   labels/<seq>.npz                             reference loops, clusters, segments
 #   aliasing/<seq>.json                          ScanContext top-1 aliasing check
+#   descriptors/<descriptor>/<seq>.npy           one descriptor per keyframe
+#   scores/<descriptor>/<seq>.npz                score matrix, top-M candidates, yaw estimates
 #   tables/*.csv, figures/*                      tidy tables and figures
 #   <paper_tables_dir>/*.tex                     the paper's tables (tracked)
 # Logs: logs/<dataset>/<rule>/<wildcards>.log; timings: results/<dataset>/benchmarks/.
@@ -20,6 +22,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
 include: "workflow/rules/labels.smk"
 include: "workflow/rules/tables.smk"
+include: "workflow/rules/descriptors.smk"
 
 
 rule all:
@@ -27,3 +30,5 @@ rule all:
     input:
         rules.dataset_table.output,
         rules.dataset_figures.output,
+        rules.retrieval_table.output,
+        expand(rules.score_distributions.output[0], descriptor=DESCRIPTORS),

@@ -40,34 +40,62 @@ simulation:
     perimeter_m: 3.0
     # Nominal height of a shelf unit.
     unit_height_m: 2.2
-    # Number of shelf boards per unit.
+    # Number of book levels per unit (a board under each level and one on top).
     shelf_levels: 6
     # Depth of one shelf side (a row is two sides plus a back panel).
     shelf_depth_m: 0.30
     # Thickness of the back panel between the two sides of a row.
     back_panel_m: 0.02
+    # Thickness of shelf boards, uprights, furniture legs and table tops, metres.
+    member_thickness_m: 0.02
     # Ceiling height.
     ceiling_m: 3.2
     # Distinct book arrangements repeated over the bays (1 = every bay alike).
     n_book_templates: 3
+    # Book spine width range [min, max], metres.
+    book_width_m: [0.02, 0.06]
+    # Book height range as a fraction [min, max] of the clear height of a shelf level.
+    book_height_fraction: [0.55, 0.95]
+    # Book depth range [min, max] from the spine into the shelf, metres.
+    book_depth_m: [0.15, 0.27]
     # Chance a book of the template is missing in a given bay.
     p_book_missing: 0.05
     # Chance per shelf level of an empty 0.2-0.6 m run.
     p_gap_run: 0.1
+    # Length range [min, max] of such an empty run, metres.
+    gap_run_m: [0.2, 0.6]
     # Maximum random recess of book spines behind the shelf front.
     book_setback_m: 0.02
     # Chance per row segment that its units are taller or shorter than nominal.
     p_unit_tall: 0.1
     # Height change of such a taller/shorter unit.
     unit_height_jitter_m: 0.4
+    # Free half-width kept around every drive line (objects never come closer), metres.
+    drive_clearance_m: 0.55
     # Carts, chairs, tables and box stacks placed off the drive lines.
     n_objects: 20
+    # Object footprint side length range [min, max], metres.
+    object_footprint_m: [0.4, 0.9]
+    # Object height range [min, max], metres.
+    object_height_m: [0.4, 1.1]
     # Tall unique kiosks or cabinets (each makes its neighbourhood less ambiguous).
     n_landmarks: 0
+    # Landmark footprint side length range [min, max], metres.
+    landmark_footprint_m: [0.6, 0.9]
+    # Landmark height range [min, max], metres.
+    landmark_height_m: [1.5, 2.6]
     # Boxes lying on top of the units, per row.
     top_items_per_row: 2
+    # Side length and height range [min, max] of the boxes on top of the units, metres.
+    top_item_size_m: [0.15, 0.45]
     # Boxes and cabinets against the walls.
     wall_features: 10
+    # Length range [min, max] of a wall feature along its wall, metres.
+    wall_feature_length_m: [0.6, 2.0]
+    # Depth range [min, max] of a wall feature out from its wall, metres.
+    wall_feature_depth_m: [0.3, 0.8]
+    # Height range [min, max] of a wall feature, metres.
+    wall_feature_height_m: [0.8, 2.4]
   # World seed for the training sequences (same family, different instance).
   training_world_seed: 1007
   # A spinning OS1-like LiDAR, cast against the world mesh with Open3D.
@@ -92,39 +120,45 @@ simulation:
   route:
     # Mean driving speed, m/s (sets the keyframe time stamps).
     speed_mps: 1.0
-    # Relative amplitude of the smooth random speed profile.
+    # Relative amplitude of the smooth random speed profile: speed stays within speed_mps * (1 +- this), unitless, < 1.
     speed_variation: 0.2
+    # Correlation length (Gaussian kernel sigma) of the speed profile, metres of path.
+    speed_correlation_m: 5.0
     # Spacing of the dense reference trajectory, metres.
     sample_spacing_m: 0.02
     # Corners are rounded with a moving average over this length, metres.
     corner_smoothing_m: 1.0
     # Smooth random lateral offset from the lane centre (1 sigma), metres.
     lateral_offset_sigma_m: 0.08
-    # Correlation length of that offset, metres.
+    # Correlation length (Gaussian kernel sigma) of that offset, metres of path.
     lateral_offset_correlation_m: 3.0
     # Chance to continue into an aisle rather than along a corridor at a junction.
     aisle_preference: 0.6
-  # One entry per sequence name: route seed and length in metres.
+    # Chance per junction, while wandering, to head back to an earlier junction along the shortest lane path (makes revisits).
+    revisit_preference: 0.5
+  # Route per sequence: seed and length_m (metres); lib01-05: first seeds from 101 with >= 5 % same- and opposite-direction revisits.
   routes:
-    lib01: {seed: 101, length_m: 90.0}
-    lib02: {seed: 102, length_m: 110.0}
-    lib03: {seed: 103, length_m: 125.0}
-    lib04: {seed: 104, length_m: 140.0}
-    lib05: {seed: 105, length_m: 180.0}
+    lib01: {seed: 116, length_m: 100.0}
+    lib02: {seed: 120, length_m: 100.0}
+    lib03: {seed: 122, length_m: 110.0}
+    lib04: {seed: 125, length_m: 120.0}
+    lib05: {seed: 126, length_m: 250.0}
     train01: {seed: 201, length_m: 150.0}
     train02: {seed: 202, length_m: 150.0}
     train03: {seed: 203, length_m: 150.0}
+  # Odometry the robot itself has (the odo_* poses).
   odometry:
-    # "drift" = integrated noisy keyframe motion (default, calibrated to the
-    # paper's odometry-only ATE); "kiss_icp" = KISS-ICP on a 10 Hz scan stream.
+    # "drift" = integrated noisy keyframe motion (default); "kiss_icp" = KISS-ICP on a 10 Hz scan stream.
     kind: drift
+    # Drift model, calibrated on lib01-05 to odometry-only ATE mean 0.59 m, worst 2.05 m (lib05).
     drift:
       # Translation noise (1 sigma) per metre travelled, along both axes.
       translation_noise_per_m: 0.01
       # Yaw noise per keyframe step (1 sigma), degrees.
-      yaw_noise_deg: 0.1
+      yaw_noise_deg: 0.15
       # Magnitude of the per-sequence yaw bias, degrees per metre (random sign).
-      yaw_bias_deg_per_m: 0.02
+      yaw_bias_deg_per_m: 0.03
+    # KISS-ICP odometry (pip kiss-icp) on a dense simulated scan stream.
     kiss_icp:
       # Frame spacing of the odometry stream (0.1 m = 10 Hz at 1 m/s).
       frame_spacing_m: 0.1
@@ -182,6 +216,120 @@ aliasing:
   sectors: 60
   # ScanContext radius, metres (indoor: 20 m instead of the outdoor 80 m).
   max_radius_m: 20.0
+
+# Global descriptors: name -> {kind, params}. kind is a built-in (scan_context_pp,
+# lidar_iris, ndt_map_code, ring_pp) or "package.module:Class" for your own
+# qcsa.descriptors.Descriptor subclass (see README, "Adding a descriptor"); params
+# are the constructor's keyword arguments, all required. Indoor re-tuning against
+# the official outdoor values is marked "indoor": the embedded library's ranges are
+# mostly below 20 m and its ceiling is 3.2 m above the floor.
+descriptors:
+  # ScanContext++ (qcsa.descriptors.scan_context_pp); default: the C++ polar context.
+  scan_context_pp:
+    # Built-in family name.
+    kind: scan_context_pp
+    # Constructor arguments.
+    params:
+      # "polar" (PC, the de-facto reference) or "cartesian" (the T-RO Cartesian context).
+      context: polar
+      # Polar rings.
+      rings: 20
+      # Polar sectors (6 degrees each).
+      sectors: 60
+      # Polar radius, metres (indoor: 20 m instead of 80 m, 1 m rings).
+      max_radius_m: 20.0
+      # Cartesian rows along x.
+      cart_rows: 40
+      # Cartesian columns along y (circularly shifted laterally).
+      cart_cols: 40
+      # Cartesian half-extent along x, metres (indoor: 20 m instead of 100 m).
+      cart_x_max_m: 20.0
+      # Cartesian half-extent along y, metres (indoor: 20 m instead of 40 m).
+      cart_y_max_m: 20.0
+      # Shift search: +-round(0.5 * ratio * columns) around the sector-key alignment (C++ 0.1; 1.0 = all shifts).
+      search_ratio: 0.1
+      # Archived variants per database scan (1 = none; polar: root shifts, cartesian: +180 deg).
+      augment: 1
+      # Root-shift length of the polar augmentation, metres (T-RO 2 m).
+      shift_m: 2.0
+      # Added to the sensor-frame z so heights are above the floor (= simulation.lidar.mount_height_m).
+      height_offset_m: 0.8
+  # LiDAR Iris (qcsa.descriptors.lidar_iris): the official C++ HEAD.
+  lidar_iris:
+    # Built-in family name.
+    kind: lidar_iris
+    # Constructor arguments.
+    params:
+      # Image rows (rings).
+      rows: 80
+      # Image columns (1 degree each).
+      columns: 360
+      # Radius of the last ring, metres; farther points go into it (indoor: 20 m, 0.25 m rings, instead of 80 m, 1 m rings).
+      max_radius_m: 20.0
+      # Added to the sensor-frame z so heights are above the floor (= simulation.lidar.mount_height_m).
+      height_offset_m: 0.8
+      # Height of the bottom of height band 1, metres above the floor (indoor; official: 5 m below the sensor).
+      band_bottom_m: -0.2
+      # Height of one of the 8 height bands (bits), metres (indoor: 0.4 m up to the ceiling instead of 1 m).
+      band_height_m: 0.4
+      # LoG-Gabor scales.
+      scales: 4
+      # Wavelength of the first scale, pixels (degrees).
+      min_wavelength_px: 18.0
+      # Wavelength factor between scales.
+      wavelength_mult: 1.6
+      # LoG-Gabor bandwidth ratio sigma/f0.
+      sigma_on_f: 0.75
+      # Template bits whose response magnitude is below this are masked.
+      mask_threshold: 1.0e-4
+      # Hamming distance searched at the phase-correlation shift +- this many columns.
+      shift_window: 2
+  # NDT-Map-Code (qcsa.descriptors.ndt_map_code): the official KITTI path.
+  ndt_map_code:
+    # Built-in family name.
+    kind: ndt_map_code
+    # Constructor arguments.
+    params:
+      # NDT voxel size, metres.
+      cell_m: 1.0
+      # Points a voxel needs for a covariance (PCL default).
+      min_points: 6
+      # Rings.
+      rings: 20
+      # Sectors (6 degrees each).
+      sectors: 60
+      # Height layers.
+      layers: 6
+      # Radius of the outer ring, metres (indoor: 20 m instead of 80 m).
+      max_radius_m: 20.0
+      # Top of the layers, metres above the floor (indoor: 3 m, below the 3.2 m ceiling, instead of 6 m).
+      max_height_m: 3.0
+      # Added to the sensor-frame z so heights are above the floor (= simulation.lidar.mount_height_m).
+      height_offset_m: 0.8
+  # RING++ (qcsa.descriptors.ring_pp): the official evaluation path on the CPU.
+  ring_pp:
+    # Built-in family name.
+    kind: ring_pp
+    # Constructor arguments.
+    params:
+      # "features" (RING++: six LPD-Net feature channels) or "occupancy" (RING).
+      bev: features
+      # BEV cells per side (= Radon detector bins).
+      cells: 120
+      # Radon projection angles over 360 degrees (3 degrees each).
+      angles: 120
+      # BEV half-width, metres (indoor: 20 m, 0.33 m cells, instead of 70 m).
+      range_m: 20.0
+      # Points at or below this height above the floor are dropped, metres (indoor: the floor).
+      ground_m: 0.1
+      # Points at or above this height are dropped, metres (indoor: below the 3.2 m ceiling, instead of 10 m).
+      max_height_m: 3.0
+      # Added to the sensor-frame z so heights are above the floor (= simulation.lidar.mount_height_m).
+      height_offset_m: 0.8
+      # Nearest neighbours of the point features.
+      neighbours: 30
+      # One centroid per voxel of this size before the features, metres (0 = duplicates only, as official).
+      voxel_m: 0.1
 
 # QCSA at the paper's main operating point (Sec. IV-B, implementation details).
 qcsa:

@@ -80,3 +80,12 @@ def test_conda_env_mirrors_pyproject_pins():
     pip_section = next(d["pip"] for d in conda["dependencies"] if isinstance(d, dict))
     assert set(pip_section) == pins
     assert all(re.fullmatch(r"[A-Za-z0-9_.-]+==[0-9][0-9A-Za-z.]*", pin) for pin in pins)
+
+
+def test_exported_json_schema_is_current():
+    import json
+
+    from qcsa.config import config_json_schema
+
+    exported = json.loads((ROOT / "workflow" / "schemas" / "config.schema.json").read_text())
+    assert exported == config_json_schema(), "run: python tools/export_config_schema.py"

@@ -12,9 +12,10 @@ Snakemake's ``config``.
 
 from __future__ import annotations
 
+import importlib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -51,17 +52,57 @@ class WorldConfig(Section):
     shelf_levels: PositiveInt
     shelf_depth_m: PositiveFloat
     back_panel_m: PositiveFloat
+    member_thickness_m: PositiveFloat
     ceiling_m: PositiveFloat
     n_book_templates: PositiveInt
+    book_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    book_height_fraction: Annotated[list[Probability], Field(min_length=2, max_length=2)]
+    book_depth_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     p_book_missing: Probability
     p_gap_run: Probability
+    gap_run_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     book_setback_m: NonNegativeFloat
     p_unit_tall: Probability
     unit_height_jitter_m: NonNegativeFloat
+    drive_clearance_m: PositiveFloat
     n_objects: NonNegativeInt
+    object_footprint_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    object_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     n_landmarks: NonNegativeInt
+    landmark_footprint_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    landmark_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     top_items_per_row: NonNegativeInt
+    top_item_size_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     wall_features: NonNegativeInt
+    wall_feature_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    wall_feature_depth_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    wall_feature_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+
+    @model_validator(mode="after")
+    def _geometry(self) -> "WorldConfig":
+        ranges = (
+            "book_width_m", "book_height_fraction", "book_depth_m", "gap_run_m", "object_footprint_m",
+            "object_height_m", "landmark_footprint_m", "landmark_height_m", "top_item_size_m",
+            "wall_feature_length_m", "wall_feature_depth_m", "wall_feature_height_m",
+        )
+        for name in ranges:
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name} must be [low, high] with low <= high")
+        if self.unit_height_jitter_m >= self.unit_height_m:
+            raise ValueError("unit_height_jitter_m must be below unit_height_m")
+        tallest = self.unit_height_m + self.unit_height_jitter_m + self.top_item_size_m[1]
+        if tallest >= self.ceiling_m:
+            raise ValueError("unit_height_m + unit_height_jitter_m + top item height must stay below ceiling_m")
+        if max(self.landmark_height_m[1], self.object_height_m[1], self.wall_feature_height_m[1]) >= self.ceiling_m:
+            raise ValueError("landmark, object and wall-feature heights must stay below ceiling_m")
+        if self.book_depth_m[0] + self.book_setback_m > self.shelf_depth_m:
+            raise ValueError("book_depth_m[0] + book_setback_m must fit in shelf_depth_m")
+        if self.book_width_m[1] > self.bay_width_m - self.member_thickness_m:
+            raise ValueError("book_width_m[1] must fit in a bay (bay_width_m - member_thickness_m)")
+        if (self.unit_height_m - self.unit_height_jitter_m) / self.shelf_levels <= 2 * self.member_thickness_m:
+            raise ValueError("shelf levels too dense for the lowest unit height and member_thickness_m")
+        return self
 
 
 class LidarConfig(Section):
@@ -91,12 +132,14 @@ class RouteSpec(Section):
 
 class RouteConfig(Section):
     speed_mps: PositiveFloat
-    speed_variation: Probability
+    speed_variation: Annotated[float, Field(ge=0, lt=1)]
+    speed_correlation_m: PositiveFloat
     sample_spacing_m: PositiveFloat
     corner_smoothing_m: PositiveFloat
     lateral_offset_sigma_m: NonNegativeFloat
     lateral_offset_correlation_m: PositiveFloat
     aisle_preference: Probability
+    revisit_preference: Probability
 
 
 class DriftOdometryConfig(Section):
@@ -158,6 +201,32 @@ class AliasingConfig(Section):
     rings: PositiveInt
     sectors: PositiveInt
     max_radius_m: PositiveFloat
+
+
+def _descriptor_registry():
+    # Imported by name: qcsa.provenance follows import statements, and the code hash of
+    # every script importing this module must not include the descriptor families.
+    return importlib.import_module("qcsa.descriptors.registry")
+
+
+class DescriptorEntry(Section):
+    """One descriptor family: a built-in name or "package.module:Class", and its constructor's keyword arguments."""
+
+    kind: str
+    params: dict[str, Any]
+
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, kind: str) -> str:
+        _descriptor_registry().resolve_kind(kind)
+        return kind
+
+    @field_validator("params")
+    @classmethod
+    def _typed_params(cls, params: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        if "kind" not in info.data:  # the bad kind is reported instead
+            return params
+        return _descriptor_registry().validate_params(info.data["kind"], params)
 
 
 # --------------------------------------------------------------------------- method and back end
@@ -227,6 +296,7 @@ class PipelineConfig(Section):
     labels: LabelsConfig
     retrieval: RetrievalConfig
     aliasing: AliasingConfig
+    descriptors: Annotated[dict[Name, DescriptorEntry], Field(min_length=1)]
     qcsa: QcsaConfig
     llr_tests: LlrTestConfig
     gate: GateConfig
@@ -265,3 +335,8 @@ def validate_config(raw: dict[str, Any]) -> PipelineConfig:
     except ValidationError as exc:
         lines = [_format_error(e) for e in exc.errors(include_url=False)]
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines)) from None
+
+
+def config_json_schema() -> dict[str, Any]:
+    """JSON schema (draft 2020-12) of the pipeline configuration, for documentation and editors."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **PipelineConfig.model_json_schema()}

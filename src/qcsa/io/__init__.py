@@ -7,7 +7,9 @@ from qcsa.io.scans import (
     RangeImageScans,
     RangeImageWriter,
     ScanStore,
+    beam_directions,
     open_scans,
+    points_from_range_image,
 )
 from qcsa.io.sequence import (
     KEYFRAME_COLUMNS,
@@ -29,6 +31,7 @@ __all__ = [
     "RangeImageScans",
     "RangeImageWriter",
     "ScanStore",
+    "beam_directions",
     "Sequence",
     "SequenceFormatError",
     "SequenceReader",
@@ -37,6 +40,7 @@ __all__ = [
     "load_sequence",
     "open_scans",
     "planar_poses",
+    "points_from_range_image",
     "read_keyframes",
     "select_keyframes",
     "write_keyframes",

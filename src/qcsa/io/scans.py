@@ -30,6 +30,27 @@ from qcsa.io.errors import SequenceFormatError
 MILLIMETRE = 1e-3
 
 
+def beam_directions(elevation: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    """(H, W, 3) unit ray directions in the sensor frame for beam elevations (H,) and column azimuths (W,), radians."""
+    elevation = np.asarray(elevation, dtype=np.float64)
+    azimuth = np.asarray(azimuth, dtype=np.float64)
+    cos_e = np.cos(elevation)[:, None]
+    return np.stack(
+        [
+            cos_e * np.cos(azimuth)[None, :],
+            cos_e * np.sin(azimuth)[None, :],
+            np.broadcast_to(np.sin(elevation)[:, None], (len(elevation), len(azimuth))),
+        ],
+        axis=-1,
+    )
+
+
+def points_from_range_image(ranges: np.ndarray, elevation: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    """float32 (n, 3) sensor-frame points of the pixels with a return (range > 0), metres."""
+    valid = ranges > 0
+    return (beam_directions(elevation, azimuth)[valid] * ranges[valid][:, None]).astype(np.float32)
+
+
 class ScanStore(ABC):
     """Random access to the keyframe scans of one sequence."""
 
@@ -70,15 +91,6 @@ class RangeImageScans(ScanStore):
             )
         if not (np.isfinite(self.elevation).all() and np.isfinite(self.azimuth).all()):
             raise SequenceFormatError(f"{beams_path}: non-finite beam angles")
-        cos_e = np.cos(self.elevation)[:, None]
-        self._directions = np.stack(
-            [
-                cos_e * np.cos(self.azimuth)[None, :],
-                cos_e * np.sin(self.azimuth)[None, :],
-                np.broadcast_to(np.sin(self.elevation)[:, None], (height, width)),
-            ],
-            axis=-1,
-        ).astype(np.float32)
 
     def __len__(self) -> int:
         return self.ranges.shape[0]
@@ -89,9 +101,7 @@ class RangeImageScans(ScanStore):
         return np.asarray(self.ranges[k], dtype=np.float32) * np.float32(MILLIMETRE)
 
     def load(self, k: int) -> np.ndarray:
-        ranges = self.load_range_image(k)
-        valid = ranges > 0
-        return self._directions[valid] * ranges[valid][:, None]
+        return points_from_range_image(self.load_range_image(k), self.elevation, self.azimuth)
 
 
 class PointCloudScans(ScanStore):

@@ -20,10 +20,21 @@ def plot_reference_trajectories(
 ) -> None:
     """One panel per sequence: the (N, 2) reference trajectory in grey and, per
     reference segment, its query-side and database-side keyframes in one colour
-    joined by thin lines (the analogue of the paper's Fig. 2, bottom)."""
-    fig, axes = plt.subplots(1, len(sequences), figsize=(4.2 * len(sequences), 3.6), squeeze=False)
+    joined by thin lines (the analogue of the paper's Fig. 2, bottom). All
+    panels share the same axes, so the sequences can be compared in place."""
+    columns = min(3, len(sequences))
+    rows = -(-len(sequences) // columns)
+    everything = np.vstack([xy for _, xy, _ in sequences])
+    low, high = everything.min(axis=0) - 1.0, everything.max(axis=0) + 1.0
+    width = 5.0
+    height = width * (high[1] - low[1]) / (high[0] - low[0])
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(width * columns, (height + 0.8) * rows), squeeze=False, sharex=True, sharey=True
+    )
     colours = plt.get_cmap("tab20")
-    for ax, (name, xy, labels) in zip(axes[0], sequences):
+    for ax in axes.flat[len(sequences) :]:
+        ax.set_visible(False)
+    for ax, (name, xy, labels) in zip(axes.flat, sequences):
         ax.plot(xy[:, 0], xy[:, 1], color="0.7", lw=0.8, zorder=1)
         ax.plot(*xy[0], marker="o", color="k", ms=4, zorder=3)
         loops = labels.loop_pairs
@@ -36,6 +47,8 @@ def plot_reference_trajectories(
             )
             ax.scatter(*xy[np.unique(members)].T, s=4, color=colour, zorder=2)
         ax.set_title(f"{name}: {labels.n_segments} reference segments", fontsize=9)
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")

@@ -1,0 +1,59 @@
+import numpy as np
+
+from qcsa.config import KeyframeConfig
+from qcsa.io import load_sequence, planar_poses
+from qcsa.sim.generate import keyframe_poses, simulate_sequence, world_for
+from tests.test_sim_world import tiny_simulation
+
+KEYFRAMES = KeyframeConfig(min_translation_m=0.5, min_rotation_deg=20.0)
+
+
+def _files(folder):
+    return (folder / "scans" / "ranges.npy").read_bytes(), (folder / "keyframes.parquet").read_bytes()
+
+
+def test_same_config_gives_identical_files_and_seeds_change_them(tmp_path):
+    sim = tiny_simulation()
+    summary = simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed, tmp_path / "one", progress=False)
+    simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed, tmp_path / "two", progress=False)
+    assert _files(tmp_path / "one") == _files(tmp_path / "two")
+    simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed + 1, tmp_path / "world", progress=False)
+    simulate_sequence(sim, KEYFRAMES, "b", sim.world.seed, tmp_path / "route", progress=False)
+    ranges, table = _files(tmp_path / "one")
+    world_ranges, world_table = _files(tmp_path / "world")
+    assert world_ranges != ranges and world_table == table  # another world, the same route
+    route_ranges, route_table = _files(tmp_path / "route")
+    assert route_ranges != ranges and route_table != table
+    assert set(summary) == {"keyframes", "length_m", "duration_s", "seconds"}
+
+
+def test_written_sequence_matches_the_simulated_poses(tmp_path):
+    sim = tiny_simulation()
+    summary = simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed, tmp_path, progress=False)
+    sequence = load_sequence(tmp_path)
+    route, index, odometry = keyframe_poses(sim, KEYFRAMES, "a", world_for(sim, sim.world.seed))
+    table = sequence.keyframes
+    assert len(sequence) == summary["keyframes"] == len(index)
+    np.testing.assert_array_equal(table["frame_id"], index)
+    np.testing.assert_allclose(table["stamp"], route.stamps[index])
+    np.testing.assert_allclose(planar_poses(table, "ref"), route.poses[index], atol=1e-9)
+    np.testing.assert_allclose(planar_poses(table, "odo")[:, :2], odometry[:, :2], atol=1e-9)
+    assert (table["ref_z"] == sim.lidar.mount_height_m).all()
+    assert abs(summary["length_m"] - sim.routes["a"].length_m) < 0.5
+    assert summary["duration_s"] == route.stamps[-1]
+    ranges = sequence.scans.load_range_image(3)
+    assert ranges.shape == (sim.lidar.beams, sim.lidar.columns)
+    assert 0.9 < (ranges > 0).mean() <= 1.0 - 0.5 * sim.lidar.dropout_rate
+    # Odometry drifts but starts at the reference.
+    np.testing.assert_allclose(planar_poses(table, "odo")[0], planar_poses(table, "ref")[0], atol=1e-9)
+
+
+def test_kiss_icp_odometry_option_writes_a_sequence(tmp_path):
+    sim = tiny_simulation(odometry={"kind": "kiss_icp"})
+    sim = sim.model_copy(update={"routes": {"a": sim.routes["a"].model_copy(update={"length_m": 8.0})}})
+    summary = simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed, tmp_path, progress=False)
+    table = load_sequence(tmp_path).keyframes
+    assert summary["keyframes"] == len(table) > 10
+    odometry, reference = planar_poses(table, "odo"), planar_poses(table, "ref")
+    np.testing.assert_allclose(odometry[0], reference[0], atol=1e-9)
+    assert np.linalg.norm(odometry[:, :2] - reference[:, :2], axis=1).max() < 2.0

@@ -1,0 +1,131 @@
+# Global descriptors and score matrices (DESIGN.md §4), the retrieval table and score distributions.
+
+DESCRIPTORS = list(config["descriptors"])
+SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
+
+
+wildcard_constraints:
+    descriptor="|".join(DESCRIPTORS),
+
+
+rule extract_descriptors:
+    """One descriptor per keyframe scan of one sequence, and the extraction time per scan."""
+    input:
+        keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
+        scans=f"{RESULTS}/sequences/{{seq}}/scans",
+    output:
+        descriptors=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.npy",
+        timing=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.timing.json",
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        code=code("extract_descriptors.py"),
+    log:
+        f"{LOGS}/extract_descriptors/{{descriptor}}/{{seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/extract_descriptors/{{descriptor}}/{{seq}}.tsv"
+    message:
+        "--- Extracting {wildcards.descriptor} descriptors of {wildcards.seq}."
+    script:
+        "../scripts/extract_descriptors.py"
+
+
+rule score_matrix:
+    """Within-sequence score matrix (valid for t <= q - exclusion) with top-M candidates and yaw."""
+    input:
+        queries=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.npy",
+    output:
+        scores=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz",
+        timing=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.timing.json",
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        retrieval=config["retrieval"],
+        code=code("score_matrix.py"),
+    threads: 2
+    log:
+        f"{LOGS}/score_matrix/{{descriptor}}/{{seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/score_matrix/{{descriptor}}/{{seq}}.tsv"
+    message:
+        "--- Scoring {wildcards.descriptor} on {wildcards.seq}."
+    script:
+        "../scripts/score_matrix.py"
+
+
+rule cross_score_matrix:
+    """Queries of one sequence against every keyframe of another (for transfer experiments)."""
+    input:
+        queries=f"{RESULTS}/descriptors/{{descriptor}}/{{query_seq}}.npy",
+        database=f"{RESULTS}/descriptors/{{descriptor}}/{{database_seq}}.npy",
+    output:
+        scores=f"{RESULTS}/scores/{{descriptor}}/cross/{{query_seq}}/{{database_seq}}.npz",
+        timing=f"{RESULTS}/scores/{{descriptor}}/cross/{{query_seq}}/{{database_seq}}.timing.json",
+    wildcard_constraints:
+        query_seq=SEQUENCE_NAMES,
+        database_seq=SEQUENCE_NAMES,
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        retrieval=config["retrieval"],
+        code=code("score_matrix.py"),
+    threads: 2
+    log:
+        f"{LOGS}/cross_score_matrix/{{descriptor}}/{{query_seq}}/{{database_seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/cross_score_matrix/{{descriptor}}/{{query_seq}}/{{database_seq}}.tsv"
+    message:
+        "--- Scoring {wildcards.descriptor} queries of {wildcards.query_seq} against {wildcards.database_seq}."
+    script:
+        "../scripts/score_matrix.py"
+
+
+rule retrieval_table:
+    """Recall@1, wrong-far top-1 rate and cost per descriptor and evaluation sequence."""
+    input:
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+        # Descriptor outermost, then sequence: the script relies on this order.
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        score_timing=expand(
+            f"{RESULTS}/scores/{{descriptor}}/{{seq}}.timing.json", descriptor=DESCRIPTORS, seq=SEQUENCES
+        ),
+        extract_timing=expand(
+            f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.timing.json", descriptor=DESCRIPTORS, seq=SEQUENCES
+        ),
+    output:
+        tex=f"{PAPER_TABLES}/retrieval.tex",
+        csv=f"{RESULTS}/tables/retrieval.csv",
+    params:
+        descriptors=DESCRIPTORS,
+        sequences=SEQUENCES,
+        exclusion=config["retrieval"]["exclusion_frames"],
+        revisit_radius_m=config["aliasing"]["revisit_radius_m"],
+        wrong_far_m=config["aliasing"]["wrong_far_m"],
+        code=code("retrieval_table.py"),
+    log:
+        f"{LOGS}/retrieval_table.log",
+    message:
+        "--- Writing the retrieval table."
+    script:
+        "../scripts/retrieval_table.py"
+
+
+rule score_distributions:
+    """Top-M scores at reference-positive vs hard-negative cluster pairs, and at all reference loops."""
+    input:
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+    output:
+        f"{RESULTS}/figures/score_distributions/{{descriptor}}.png",
+    params:
+        sequences=SEQUENCES,
+        min_cluster_gap=config["labels"]["hard_negative_min_cluster_gap"],
+        code=code("score_distributions.py"),
+    log:
+        f"{LOGS}/score_distributions/{{descriptor}}.log",
+    message:
+        "--- Drawing the score distributions of {wildcards.descriptor}."
+    script:
+        "../scripts/score_distributions.py"
+
+
+localrules:
+    retrieval_table,
+    score_distributions,
