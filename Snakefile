@@ -3,7 +3,6 @@
 # Outputs (all under results/<dataset>/ unless noted):
 #   sequences/<seq>/{keyframes.parquet,scans/}   standard sequence format
 #   labels/<seq>.npz                             reference loops, clusters, segments
-#   aliasing/<seq>.json                          ScanContext top-1 aliasing check
 #   descriptors/<descriptor>/<seq>.npy           one descriptor per keyframe
 #   scores/<descriptor>/<seq>.npz                score matrix, top-M candidates, yaw estimates
 #   tables/*.csv, figures/*                      tidy tables and figures

@@ -204,18 +204,14 @@ retrieval:
   # Database keyframes must be at least this many frames older than the query.
   exclusion_frames: 25
 
-# The dataset's aliasing check: a crude ScanContext top-1 per query.
+# Retrieval quality, as reported in the dataset and retrieval tables.
 aliasing:
+  # Descriptor whose top-1 gives the dataset table's aliasing rate (a ScanContext-style check).
+  descriptor: scan_context_pp
   # A query has a true revisit if an older keyframe (beyond the exclusion) lies this close, metres.
   revisit_radius_m: 1.0
   # Top-1 farther than this from the query is a wrong, look-alike place, metres.
   wrong_far_m: 5.0
-  # ScanContext rings.
-  rings: 20
-  # ScanContext sectors.
-  sectors: 60
-  # ScanContext radius, metres (indoor: 20 m instead of the outdoor 80 m).
-  max_radius_m: 20.0
 
 # Global descriptors: name -> {kind, params}. kind is a built-in (scan_context_pp,
 # lidar_iris, ndt_map_code, ring_pp) or "package.module:Class" for your own

@@ -11,6 +11,14 @@ def test_dependencies_follow_imports_transitively(tmp_path):
     assert "config.py" not in files
 
 
+def test_config_module_is_not_tracked(tmp_path):
+    # Config values reach jobs as params; the type declarations must not rerun every job.
+    script = tmp_path / "script.py"
+    script.write_text("from qcsa.config import LabelsConfig\nfrom qcsa.labels import labels_from_keyframes\n")
+    files = {p.relative_to(PACKAGE_DIR).as_posix() for p in dependency_files(script)}
+    assert "labels.py" in files and "config.py" not in files
+
+
 def test_hash_changes_only_with_imported_code(tmp_path):
     a, b = tmp_path / "a.py", tmp_path / "b.py"
     a.write_text("from qcsa.poses import wrap_angle\n")

@@ -2,7 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from qcsa.descriptors import ScanContext
+from qcsa.descriptors.scan_context_pp import ScanContextPP
 from qcsa.report.retrieval import retrieval_row, retrieval_summary
 from qcsa.scores import (
     ScoreFile,
@@ -15,64 +15,16 @@ from qcsa.scores import (
 )
 
 
-def _reference_distance(q, c):
-    """Plain per-shift, per-column ScanContext distance (IROS'18 eq. 5/6)."""
-    best, best_shift = 1.0, 0
-    sectors = q.shape[1]
-    for shift in range(sectors):
-        cosines = []
-        for j in range(sectors):
-            a, b = q[:, j], c[:, (j + shift) % sectors]
-            if np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
-                cosines.append(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
-        if cosines and 1 - np.mean(cosines) < best - 1e-9:
-            best, best_shift = 1 - np.mean(cosines), shift
-    return best, best_shift
+def _small_scan_context(family=ScanContextPP):
+    """A 4-ring, 8-sector polar ScanContext++ with an exact search over every shift."""
+    return family(
+        context="polar", rings=4, sectors=8, max_radius_m=10.0, cart_rows=4, cart_cols=4,
+        cart_x_max_m=10.0, cart_y_max_m=10.0, search_ratio=1.0, augment=1, shift_m=0.0, height_offset_m=0.0,
+    )  # fmt: skip
 
 
-def test_scan_context_hand_case():
-    sc = ScanContext(rings=20, sectors=60, max_radius_m=20.0, height_offset_m=0.8)
-    points = np.array(
-        [
-            [1.5, 0.0, 0.2],  # ring 1, sector 0, height 1.0
-            [1.5, 0.01, 0.5],  # same bin, higher: 1.3 wins
-            [0.0, 3.0, 0.0],  # 90 deg -> sector 15, ring 3, height 0.8
-            [-2.0, -0.01, -1.0],  # below the floor: clipped to the empty value 0
-            [25.0, 0.0, 1.0],  # beyond max radius: dropped
-        ],
-        dtype=np.float32,
-    )
-    context = sc.compute(points)
-    expected = np.zeros((20, 60), np.float32)
-    expected[1, 0] = 1.3
-    expected[3, 15] = 0.8
-    np.testing.assert_allclose(context, expected, atol=1e-6)
-
-
-def test_rotated_scan_scores_zero_with_the_right_yaw():
-    rng = np.random.default_rng(3)
-    sc = ScanContext(rings=10, sectors=60, max_radius_m=20.0, height_offset_m=0.8)
-    points = rng.uniform(-15, 15, (4000, 3)).astype(np.float32)
-    base = sc.compute(points)
-    for k in (1, 7, 30, 59):
-        rotated = np.roll(base, k, axis=1)  # the scan rotated by +k sectors
-        distance, yaw = sc.distances(rotated[None], base[None])
-        assert distance[0, 0] < 1e-6
-        np.testing.assert_allclose(np.mod(yaw[0, 0], 2 * np.pi), np.mod(k * 2 * np.pi / 60, 2 * np.pi), atol=1e-9)
-
-
-def test_batched_distances_equal_pairwise_reference():
-    rng = np.random.default_rng(4)
-    sc = ScanContext(rings=6, sectors=12, max_radius_m=10.0, height_offset_m=0.0)
-    contexts = rng.uniform(0, 3, (7, 6, 12)).astype(np.float32)
-    contexts[contexts < 1.2] = 0.0  # sparse, with empty columns
-    contexts[2, :, :5] = 0.0
-    distance, yaw = sc.distances(contexts, contexts[::-1])
-    for i in range(7):
-        for j in range(7):
-            expected, shift = _reference_distance(contexts[i], contexts[::-1][j])
-            np.testing.assert_allclose(distance[i, j], expected, atol=1e-5)
-            assert np.isclose(np.mod(-shift * 2 * np.pi / 12 + np.pi, 2 * np.pi) - np.pi, yaw[i, j])
+def _contexts(seed, n):
+    return np.random.default_rng(seed).uniform(0, 1, (n, 1, 4, 8)).astype(np.float32)
 
 
 def test_exclusion_and_top_m():
@@ -94,8 +46,8 @@ def test_exclusion_and_top_m():
 
 
 def test_score_matrix_masks_the_recent_past():
-    sc = ScanContext(rings=4, sectors=8, max_radius_m=10.0, height_offset_m=0.0)
-    contexts = np.random.default_rng(0).uniform(0, 1, (6, 4, 8)).astype(np.float32)
+    sc = _small_scan_context()
+    contexts = _contexts(0, 6)
     scores, yaw = score_matrix(sc, contexts, exclusion=3)
     assert np.isnan(scores[2]).all() and np.isfinite(scores[5, :3]).all() and np.isnan(scores[5, 3:]).all()
     assert np.isnan(yaw[4, 2])
@@ -112,8 +64,8 @@ def test_retrieval_quality_hand_case():
 
 
 def test_blocked_score_matrix_equals_one_call_and_cross_matrix():
-    sc = ScanContext(rings=4, sectors=8, max_radius_m=10.0, height_offset_m=0.0)
-    contexts = np.random.default_rng(1).uniform(0, 1, (11, 4, 8)).astype(np.float32)
+    sc = _small_scan_context()
+    contexts = _contexts(1, 11)
     full, full_yaw = sc.distances(contexts, contexts)
     valid = exclusion_mask(11, 3)
     for block in (1, 4, 100):
@@ -127,14 +79,14 @@ def test_blocked_score_matrix_equals_one_call_and_cross_matrix():
 
 
 def test_a_family_returning_nan_scores_is_refused():
-    class Broken(ScanContext):
+    class Broken(ScanContextPP):
         def distances(self, queries, database):
             scores, yaw = super().distances(queries, database)
             return np.full_like(scores, np.nan), yaw
 
-    contexts = np.random.default_rng(2).uniform(0, 1, (4, 4, 8)).astype(np.float32)
+    contexts = _contexts(2, 4)
     with pytest.raises(ValueError, match="Broken.distances returned NaN scores"):
-        score_matrix(Broken(rings=4, sectors=8, max_radius_m=10.0, height_offset_m=0.0), contexts, exclusion=1)
+        score_matrix(_small_scan_context(Broken), contexts, exclusion=1)
 
 
 def test_score_file_round_trip_with_top_m_yaw(tmp_path):

@@ -196,11 +196,9 @@ class RetrievalConfig(Section):
 
 
 class AliasingConfig(Section):
+    descriptor: Name
     revisit_radius_m: PositiveFloat
     wrong_far_m: PositiveFloat
-    rings: PositiveInt
-    sectors: PositiveInt
-    max_radius_m: PositiveFloat
 
 
 def _descriptor_registry():
@@ -306,6 +304,10 @@ class PipelineConfig(Section):
 
     @model_validator(mode="after")
     def _sequences(self) -> "PipelineConfig":
+        if self.aliasing.descriptor not in self.descriptors:
+            raise ValueError(
+                f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of descriptors: {sorted(self.descriptors)}"
+            )
         names = self.sequences + self.training_sequences
         if len(set(names)) != len(names):
             raise ValueError("sequences and training_sequences must be unique and disjoint")

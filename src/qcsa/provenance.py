@@ -4,6 +4,10 @@ Snakemake reruns a job when its script changes but not when a module the
 script imports changes. Rules therefore carry, as a param, a hash of the
 ``qcsa`` modules their script imports (directly or transitively), so a code
 change reruns exactly the jobs whose code it touches.
+
+``qcsa.config`` is left out: it only declares types and ranges, and the values
+a job uses reach it as params, which Snakemake tracks already. Without this,
+adding a config key anywhere would rerun every job of the pipeline.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from pathlib import Path
 
 PACKAGE = "qcsa"
 PACKAGE_DIR = Path(__file__).resolve().parent
+UNTRACKED = {PACKAGE_DIR / "config.py"}
 
 
 def _module_file(module: str) -> Path | None:
@@ -73,7 +78,7 @@ def dependency_files(script: str | Path) -> list[Path]:
     while pending:
         for name in _with_parents(pending.pop()):
             path = _module_file(name)
-            if path is not None and path not in seen:
+            if path is not None and path not in seen and path not in UNTRACKED:
                 seen.add(path)
                 pending.extend(_imports(path))
     return sorted(seen)

@@ -1,4 +1,4 @@
-# Sequences in the standard format, and the dataset's aliasing check.
+# Sequences in the standard format.
 
 
 rule simulate_sequence:
@@ -28,22 +28,3 @@ rule simulate_sequence:
     script:
         "../scripts/simulate_sequence.py"
 
-
-rule measure_aliasing:
-    """ScanContext top-1 on one sequence: how often a look-alike place wins."""
-    input:
-        keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
-        scans=f"{RESULTS}/sequences/{{seq}}/scans",
-    output:
-        f"{RESULTS}/aliasing/{{seq}}.json",
-    params:
-        aliasing=config["aliasing"],
-        exclusion=config["retrieval"]["exclusion_frames"],
-        height_offset_m=config["simulation"]["lidar"]["mount_height_m"],
-        code=code("measure_aliasing.py"),
-    log:
-        f"{LOGS}/measure_aliasing/{{seq}}.log",
-    message:
-        "--- Measuring ScanContext aliasing on {wildcards.seq}."
-    script:
-        "../scripts/measure_aliasing.py"

@@ -6,13 +6,16 @@ rule dataset_table:
     input:
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
-        aliasing=expand(f"{RESULTS}/aliasing/{{seq}}.json", seq=SEQUENCES),
+        scores=expand(
+            f"{RESULTS}/scores/{config['aliasing']['descriptor']}/{{seq}}.npz", seq=SEQUENCES
+        ),
     output:
         tex=f"{PAPER_TABLES}/dataset.tex",
         csv=f"{RESULTS}/tables/dataset.csv",
     params:
         sequences=SEQUENCES,
         dataset=DATASET,
+        aliasing=config["aliasing"],
         code=code("dataset_table.py"),
     log:
         f"{LOGS}/dataset_table.log",

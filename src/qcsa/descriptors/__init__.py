@@ -1,13 +1,11 @@
 """Global LiDAR descriptors: one module per family behind a common interface.
 
-Families: ``scan_context`` (plain ScanContext, the dataset's aliasing check),
-``scan_context_pp``, ``lidar_iris``, ``ndt_map_code``, ``ring_pp``; shared FFT
+Families: ``scan_context_pp``, ``lidar_iris``, ``ndt_map_code``, ``ring_pp``; shared FFT
 shift correlation in ``correlation``. ``qcsa.descriptors.registry`` resolves
 config entries (built-in names and ``"package.module:Class"``); it is not
 imported here, so importing the interface does not load every family.
 """
 
 from qcsa.descriptors.base import Descriptor
-from qcsa.descriptors.scan_context import ScanContext
 
-__all__ = ["Descriptor", "ScanContext"]
+__all__ = ["Descriptor"]

@@ -23,7 +23,7 @@ DATASET_COLUMNS = [
     Column("odom_ate_m", "Odom. ATE [m]", fmt="{:.3f}"),
     Column("odom_max_error_m", "Odom. max [m]", fmt="{:.2f}"),
     Column("revisit_queries", "Revisit q.", fmt="{:d}"),
-    Column("alias_rate", "SC far top-1", fmt="{:.3f}"),
+    Column("alias_rate", "Far top-1", fmt="{:.3f}"),
 ]
 
 
@@ -45,7 +45,7 @@ def sequence_statistics(
         "odom_max_error_m": max_xy_error(reference[:, :2], odometry[:, :2]),
         "revisit_queries": aliasing.revisit_queries,
         "alias_rate": aliasing.wrong_far_top1,
-        "sc_recall_at_1": aliasing.recall_at_1,
+        "recall_at_1": aliasing.recall_at_1,
     }
 
 
@@ -62,7 +62,7 @@ def dataset_summary(rows: pd.DataFrame) -> pd.DataFrame:
         "odom_max_error_m": rows["odom_max_error_m"].max(),
     }
     queries = rows["revisit_queries"].to_numpy()
-    for column in ("alias_rate", "sc_recall_at_1"):
+    for column in ("alias_rate", "recall_at_1"):
         rates = rows[column].to_numpy()
         has = queries > 0
         summary[column] = float(np.sum(rates[has] * queries[has]) / queries.sum()) if queries.sum() else np.nan
