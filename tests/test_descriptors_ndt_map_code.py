@@ -2,12 +2,11 @@ import itertools
 
 import numpy as np
 import pytest
-import yaml
 
 from qcsa.descriptors.ndt_map_code import NdtMapCode, _dominant_shape
-from tests.conftest import ROOT
+from tests.synthetic_scans import default_params, rotated
 
-DEFAULTS = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"]["ndt_map_code"]["params"]
+DEFAULTS = default_params("ndt_map_code")
 
 
 def make(**changes) -> NdtMapCode:
@@ -20,11 +19,6 @@ def blobs(seed: int, n: int = 50) -> np.ndarray:
     centre = np.concatenate([rng.uniform(-14, 14, (n, 1, 2)), rng.uniform(-0.5, 1.8, (n, 1, 1))], axis=2)
     spread = rng.uniform(0.05, 0.9, (n, 1, 3)) * [1.0, 1.0, 0.4]
     return (centre + spread * rng.normal(size=(n, 300, 3))).reshape(-1, 3)
-
-
-def rotated(points: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1], points[:, 2]])
 
 
 def box_corners(centre, half) -> np.ndarray:

@@ -1,30 +1,18 @@
 import numpy as np
 import pytest
-import yaml
 
 from qcsa.descriptors.ring_pp import RingPP, point_features
-from tests.conftest import ROOT
+from tests.synthetic_scans import default_params, pillars, rotated
 
-DEFAULTS = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"]["ring_pp"]["params"]
+DEFAULTS = default_params("ring_pp")
+
+
+def ring_pillars(seed: int, n: int = 30) -> np.ndarray:
+    return pillars(seed, n, points_per_pillar=100)
 
 
 def make(**changes) -> RingPP:
     return RingPP(**{**DEFAULTS, **changes})
-
-
-def pillars(seed: int, n: int = 30) -> np.ndarray:
-    """Points on vertical cylinders of random radius and height around the sensor (0.8 m above the floor)."""
-    rng = np.random.default_rng(seed)
-    centre, radius = rng.uniform(-14, 14, (n, 1, 2)), rng.uniform(0.2, 1.2, (n, 1, 1))
-    angle = rng.uniform(0, 2 * np.pi, (n, 100, 1))
-    xy = centre + radius * np.concatenate([np.cos(angle), np.sin(angle)], axis=2)
-    z = -0.8 + rng.uniform(0, 1, (n, 100, 1)) * rng.uniform(0.3, 3.0, (n, 1, 1))
-    return np.concatenate([xy, z], axis=2).reshape(-1, 3)
-
-
-def rotated(points: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1], points[:, 2]])
 
 
 def test_single_cell_hand_case():
@@ -48,7 +36,7 @@ def test_point_features_of_a_flat_square_grid():
 def test_quarter_turns_score_zero_with_the_right_yaw(quarter_turns):
     # The BEV grid maps onto itself: the descriptor is exactly the turned one, the half-turn resolved.
     ring = make()
-    points = pillars(0)
+    points = ring_pillars(0)
     angle = quarter_turns * np.pi / 2
     distance, yaw = ring.distances(ring.compute(rotated(points, angle))[None], ring.compute(points)[None])
     assert distance[0, 0] < 1e-5
@@ -58,7 +46,7 @@ def test_quarter_turns_score_zero_with_the_right_yaw(quarter_turns):
 @pytest.mark.parametrize("k", [7, 71])
 def test_rotated_scan_scores_near_zero_with_the_right_yaw(k):
     ring = make()
-    points = pillars(1)
+    points = ring_pillars(1)
     angle = k * 2 * np.pi / 120
     distance, yaw = ring.distances(ring.compute(rotated(points, angle))[None], ring.compute(points)[None])
     assert distance[0, 0] < 0.01  # the BEV cells do not turn with the scan, so only close to 0
@@ -68,7 +56,7 @@ def test_rotated_scan_scores_near_zero_with_the_right_yaw(k):
 @pytest.mark.parametrize("bev", ["features", "occupancy"])
 def test_batched_distances_equal_the_pairwise_function(bev):
     ring = make(bev=bev)
-    scans = [pillars(seed) for seed in range(4)] + [rotated(pillars(0), 2.2), pillars(1) + [0.5, -0.3, 0.0]]
+    scans = [ring_pillars(seed) for seed in range(4)] + [rotated(ring_pillars(0), 2.2), ring_pillars(1) + [0.5, -0.3, 0.0]]
     descriptors = np.stack([ring.compute(p) for p in scans])
     distance, yaw = ring.distances(descriptors, descriptors[::-1])
     for i, j in np.random.default_rng(5).integers(0, len(scans), (20, 2)):

@@ -1,30 +1,14 @@
 import numpy as np
 import pytest
-import yaml
 
 from qcsa.descriptors.scan_context_pp import ScanContextPP
-from tests.conftest import ROOT
+from tests.synthetic_scans import default_params, pillars, rotated
 
-DEFAULTS = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"]["scan_context_pp"]["params"]
+DEFAULTS = default_params("scan_context_pp")
 
 
 def make(**changes) -> ScanContextPP:
     return ScanContextPP(**{**DEFAULTS, **changes})
-
-
-def pillars(seed: int, n: int = 40) -> np.ndarray:
-    """Points on vertical cylinders of random radius and height around the sensor (0.8 m above the floor)."""
-    rng = np.random.default_rng(seed)
-    centre, radius = rng.uniform(-14, 14, (n, 1, 2)), rng.uniform(0.2, 1.2, (n, 1, 1))
-    angle = rng.uniform(0, 2 * np.pi, (n, 150, 1))
-    xy = centre + radius * np.concatenate([np.cos(angle), np.sin(angle)], axis=2)
-    z = -0.8 + rng.uniform(0, 1, (n, 150, 1)) * rng.uniform(0.3, 3.0, (n, 1, 1))
-    return np.concatenate([xy, z], axis=2).reshape(-1, 3)
-
-
-def rotated(points: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1], points[:, 2]])
 
 
 def test_polar_context_hand_case():

@@ -33,8 +33,6 @@ time of its alignment plus the fitness pass, without the shared preprocessing.
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +46,7 @@ from scipy.spatial import cKDTree
 from tqdm import tqdm
 
 from qcsa.config import GateConfig
+from qcsa.io.atomic import atomic_write
 from qcsa.io.scans import ScanStore
 from qcsa.poses import se2_relative, wrap_angle
 
@@ -344,15 +343,8 @@ def write_gate_table(table: pd.DataFrame, path: str | Path) -> None:
     """Validate and write a gate table to parquet atomically (no partial file on failure)."""
     path = Path(path)
     table = validate_gate_table(table, path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        table.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    with atomic_write(path) as handle:
+        table.to_parquet(handle, index=False)
 
 
 def read_gate_table(path: str | Path) -> pd.DataFrame:

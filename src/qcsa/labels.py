@@ -39,8 +39,6 @@ Interpretations where the paper is brief:
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
@@ -51,6 +49,7 @@ import pandas as pd
 from scipy import ndimage
 
 from qcsa.config import LabelsConfig
+from qcsa.io.atomic import atomic_write
 from qcsa.poses import path_length, rotation_angle_between
 
 
@@ -226,16 +225,8 @@ class ReferenceLabels:
 
     def save(self, path: str | Path) -> None:
         """Write the labels to ``path`` (.npz) atomically: no partial file on failure."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez_compressed(handle, **{key: getattr(self, key) for key in _NPZ_KEYS})
-            os.replace(tmp, path)
-        except BaseException:
-            os.unlink(tmp)
-            raise
+        with atomic_write(path) as handle:
+            np.savez_compressed(handle, **{key: getattr(self, key) for key in _NPZ_KEYS})
 
     @classmethod
     def load(cls, path: str | Path) -> "ReferenceLabels":

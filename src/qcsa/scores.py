@@ -10,14 +10,13 @@ where the family gives none) come with every score.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from qcsa.descriptors.base import Descriptor
+from qcsa.io.atomic import atomic_write
 
 #: Queries scored per call of ``Descriptor.distances`` (bounds memory and work only).
 QUERY_BLOCK = 256
@@ -143,23 +142,15 @@ class ScoreFile:
 
     def save(self, path: str | Path) -> None:
         """Write the file atomically: no partial file on failure."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez_compressed(
-                    handle,
-                    descriptor=np.array(self.descriptor),
-                    query_seq=np.array(self.query_seq),
-                    database_seq=np.array(self.database_seq),
-                    exclusion=np.array(self.exclusion, dtype=np.int64),
-                    **{key: getattr(self, key) for key in _SCORE_ARRAYS},
-                )
-            os.replace(tmp, path)
-        except BaseException:
-            os.unlink(tmp)
-            raise
+        with atomic_write(path) as handle:
+            np.savez_compressed(
+                handle,
+                descriptor=np.array(self.descriptor),
+                query_seq=np.array(self.query_seq),
+                database_seq=np.array(self.database_seq),
+                exclusion=np.array(self.exclusion, dtype=np.int64),
+                **{key: getattr(self, key) for key in _SCORE_ARRAYS},
+            )
 
     @classmethod
     def load(cls, path: str | Path) -> "ScoreFile":
