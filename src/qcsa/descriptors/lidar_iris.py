@@ -48,7 +48,6 @@ from qcsa.descriptors.correlation import (
     phase_correlate,
     rows_per_block,
     shift_to_yaw,
-    spectra,
 )
 
 #: Relative magnitude below which a cross-power frequency is dropped in the phase correlation.
