@@ -5,6 +5,11 @@
 #   labels/<seq>.npz                             reference loops, clusters, segments
 #   descriptors/<descriptor>/<seq>.npy           one descriptor per keyframe
 #   scores/<descriptor>/<seq>.npz                score matrix, top-M candidates, yaw estimates
+#   proposals/<policy>/<descriptor>.parquet      pairs a policy wants verified by the gate
+#   gate/<descriptor>/<seq>.parquet              G-ICP result of every proposed pair (registered once:
+#                                                gate_cache/ keeps registrations across runs)
+#   factors/<policy>/<descriptor>.parquet        inserted loop factors with measurements
+#   pgo/<policy>/<descriptor>.parquet            optimised SE(2) poses; metrics/<policy>/<descriptor>.json
 #   tables/*.csv, figures/*                      tidy tables and figures
 #   <paper_tables_dir>/*.tex                     the paper's tables (tracked)
 # Logs: logs/<dataset>/<rule>/<wildcards>.log; timings: results/<dataset>/benchmarks/.
@@ -22,6 +27,9 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/labels.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/descriptors.smk"
+include: "workflow/rules/admission.smk"
+include: "workflow/rules/gate.smk"
+include: "workflow/rules/pgo.smk"
 
 
 rule all:
@@ -31,3 +39,6 @@ rule all:
         rules.dataset_figures.output,
         rules.retrieval_table.output,
         expand(rules.score_distributions.output[0], descriptor=DESCRIPTORS),
+        rules.lib_sparse_table.output,
+        rules.icp_dependence_table.output,
+        expand(rules.trajectory_figures.output, policy=LIB_SPARSE_POLICIES),

@@ -1,0 +1,157 @@
+"""Factor tables: the loop factors a policy inserts (``factors/{policy}/{descriptor}.parquet``).
+
+One row per inserted factor, in the proposal's columns (see
+:mod:`qcsa.admission.proposals`) followed by
+
+* ``fitness``, ``inlier_rmse`` (m) and ``passed`` (the precision gate's
+  decision) of the pair's registration;
+* ``meas_x``, ``meas_y`` (m), ``meas_yaw`` (rad): the measurement, the G-ICP
+  transform projected to SE(2): the pose of t in the frame of q, as in
+  ``BetweenFactorPose2(q, t, meas)``;
+* ``ref_x``, ``ref_y`` (m), ``ref_yaw`` (rad): the same relative pose from the
+  reference trajectory;
+* ``error_m`` and ``error_deg``: the measurement's translation (m) and
+  rotation (deg) error against the reference relative pose;
+* ``c_q``, ``c_t``: the keyframes' motion clusters and ``reference_positive``:
+  whether that cluster pair is a reference loop.
+
+Counters (one row per sequence, ``seq, n_query_groups, n_gate_evaluations``)
+travel in the file's metadata: a query group is a keyframe with at least one
+retrieval candidate (paper Sec. IV-B), a gate evaluation one registration the
+policy asked for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
+from qcsa.admission.storage import TableFormatError, read_parquet, require_columns, write_parquet
+from qcsa.config import GateConfig
+from qcsa.gate import (
+    gate_transforms,
+    lookup,
+    passes_gate,
+    reference_relative_poses,
+    relative_pose_error,
+    transform_to_se2,
+)
+from qcsa.labels import ReferenceLabels
+from qcsa.metrics import factor_is_true
+from qcsa.scores import ScoreFile
+
+GATE_RESULT_COLUMNS = ("fitness", "inlier_rmse", "passed", "meas_x", "meas_y", "meas_yaw")
+REFERENCE_COLUMNS = ("ref_x", "ref_y", "ref_yaw", "error_m", "error_deg", "c_q", "c_t", "reference_positive")
+FACTOR_COLUMNS = (*PROPOSAL_COLUMNS, *GATE_RESULT_COLUMNS, *REFERENCE_COLUMNS)
+COUNTER_COLUMNS = ("seq", "n_query_groups", "n_gate_evaluations")
+
+
+def query_groups(score_file: ScoreFile) -> int:
+    """Query groups of one sequence and descriptor: keyframes with at least one retrieval candidate."""
+    return int((score_file.topm_idx[:, 0] >= 0).sum())
+
+
+def join_gate_results(proposals: pd.DataFrame, gate_table: pd.DataFrame, config: GateConfig) -> pd.DataFrame:
+    """One sequence's proposals with their registration (GATE_RESULT_COLUMNS appended), in proposal order.
+
+    Every proposal must have been gated with the same initial yaw; the gate
+    decision is taken with ``config``'s thresholds.
+    """
+    proposals = validate_proposals(proposals, "proposals")
+    if proposals["seq"].nunique() > 1:
+        raise ValueError(f"join one sequence at a time, got {sorted(proposals['seq'].unique())}")
+    rows = lookup(gate_table, proposals[["q", "t"]].to_numpy())
+    yaw, gated_yaw = proposals["yaw"].to_numpy(), rows["init_yaw"].to_numpy()
+    if not ((yaw == gated_yaw) | (np.isnan(yaw) & np.isnan(gated_yaw))).all():
+        raise ValueError("a proposal was gated with another initial yaw: the gate table is stale")
+    measurement = transform_to_se2(gate_transforms(rows))
+    joined = proposals.copy()
+    joined["fitness"] = rows["fitness"].to_numpy()
+    joined["inlier_rmse"] = rows["inlier_rmse"].to_numpy()
+    joined["passed"] = passes_gate(joined["fitness"], joined["inlier_rmse"], config)
+    joined[["meas_x", "meas_y", "meas_yaw"]] = measurement
+    return joined
+
+
+def factor_rows(
+    inserted: pd.DataFrame, reference_poses: np.ndarray, labels: ReferenceLabels
+) -> pd.DataFrame:
+    """Inserted gated proposals of one sequence with the reference columns; FACTOR_COLUMNS order.
+
+    ``reference_poses`` are the sequence's (N, 3) reference planar poses
+    (x, y in m, yaw in rad); ``labels`` its reference labels.
+    """
+    if len(reference_poses) != labels.n_keyframes:
+        raise ValueError(f"{len(reference_poses)} reference poses but labels of {labels.n_keyframes} keyframes")
+    pairs = inserted[["q", "t"]].to_numpy(dtype=np.int64)
+    reference = reference_relative_poses(reference_poses, pairs)
+    error_m, error_deg = relative_pose_error(inserted[["meas_x", "meas_y", "meas_yaw"]].to_numpy(), reference)
+    clusters = labels.clusters_of(pairs)
+    rows = inserted.copy()
+    rows[["ref_x", "ref_y", "ref_yaw"]] = reference
+    rows["error_m"] = error_m
+    rows["error_deg"] = error_deg
+    rows["c_q"] = clusters[:, 0]
+    rows["c_t"] = clusters[:, 1]
+    rows["reference_positive"] = factor_is_true(labels, pairs)
+    return rows[list(FACTOR_COLUMNS)]
+
+
+@dataclass(frozen=True, eq=False)
+class FactorSet:
+    """The factors of one (policy, descriptor) over all sequences and the per-sequence counters."""
+
+    factors: pd.DataFrame  # FACTOR_COLUMNS
+    counters: pd.DataFrame  # COUNTER_COLUMNS, one row per sequence, in sequence order
+
+    @property
+    def sequences(self) -> list[str]:
+        return self.counters["seq"].tolist()
+
+    def of(self, seq: str) -> pd.DataFrame:
+        """The factors of one sequence."""
+        return self.factors[self.factors["seq"] == seq].reset_index(drop=True)
+
+    def counter(self, seq: str) -> tuple[int, int]:
+        """(query groups, gate evaluations) of one sequence."""
+        row = self.counters[self.counters["seq"] == seq]
+        if len(row) != 1:
+            raise KeyError(f"no counters for sequence {seq!r}")
+        return int(row["n_query_groups"].iloc[0]), int(row["n_gate_evaluations"].iloc[0])
+
+    def save(self, path: str | Path) -> None:
+        """Write the factors to parquet atomically, the counters into its metadata."""
+        factors, counters = _validate(self.factors, self.counters, path)
+        write_parquet(factors, path, {"counters": counters.to_dict(orient="list")})
+
+    @classmethod
+    def load(cls, path: str | Path) -> "FactorSet":
+        """Read and validate ``factors/{policy}/{descriptor}.parquet``."""
+        factors, metadata = read_parquet(path, "factor table")
+        if metadata is None or "counters" not in metadata:
+            raise TableFormatError(f"{path}: no per-sequence counters in the file's metadata")
+        return cls(*_validate(factors, pd.DataFrame(metadata["counters"]), path))
+
+
+def _validate(factors: pd.DataFrame, counters: pd.DataFrame, source: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    factors = require_columns(factors, FACTOR_COLUMNS, source)
+    counters = require_columns(counters, COUNTER_COLUMNS, f"{source} (counters)")
+    counters = counters.astype({"seq": str, "n_query_groups": np.int64, "n_gate_evaluations": np.int64})
+    if counters["seq"].duplicated().any():
+        raise TableFormatError(f"{source}: a sequence has two counter rows")
+    if (counters[["n_query_groups", "n_gate_evaluations"]].to_numpy() < 0).any():
+        raise TableFormatError(f"{source}: negative counter")
+    unknown = sorted(set(factors["seq"]) - set(counters["seq"]))
+    if unknown:
+        raise TableFormatError(f"{source}: factors of sequences {unknown} without counters")
+    numeric = factors[["meas_x", "meas_y", "meas_yaw", "ref_x", "ref_y", "ref_yaw", "error_m", "error_deg"]]
+    if not np.isfinite(numeric.to_numpy(dtype=np.float64)).all():
+        raise TableFormatError(f"{source}: non-finite measurement or reference pose")
+    factors = factors.astype(
+        {"passed": bool, "reference_positive": bool, "c_q": np.int64, "c_t": np.int64}
+    )
+    return factors, counters

@@ -1,0 +1,109 @@
+"""The gate job of one (descriptor, sequence): every policy's proposals registered once, through a cache.
+
+Snakemake deletes a job's declared outputs before it re-runs the job, so the
+registrations live in a cache file that is not a declared output:
+``gate_cache/{descriptor}/{seq}/{key}.parquet``. The key is a short hash of
+the registration settings (backend, voxel size, correspondence distance,
+iteration cap) and of the sequence's scan files, so a cache is never reused
+for other scans or settings, and switching a setting back finds its old cache
+again. The gate thresholds are not part of the key: the decision is taken
+from the stored fitness and RMSE when factors are built.
+
+A job requests the union of the proposals of all policies for its sequence,
+merges it into the cache with :func:`qcsa.gate.update_gate_table` (only pairs
+not yet in the cache are registered), writes the cache back atomically and
+returns the rows of the requested pairs, which become the declared
+``gate/{descriptor}/{seq}.parquet``. A cached pair requested with another
+initial yaw (the descriptor changed) is dropped from the cache and
+registered again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from qcsa.admission.proposals import validate_proposals
+from qcsa.config import GateConfig
+from qcsa.gate import lookup, read_gate_table, update_gate_table, write_gate_table
+from qcsa.io.scans import ScanStore
+
+#: Bytes read at a time when hashing scan files.
+_HASH_CHUNK = 1 << 24
+
+
+def gate_requests(proposals: list[pd.DataFrame], seq: str) -> tuple[np.ndarray, np.ndarray]:
+    """The unique (M, 2) pairs (q, t) of one sequence over all proposal tables and their (M,) initial yaws."""
+    tables = [validate_proposals(p, "proposals") for p in proposals]
+    union = pd.concat([p[p["seq"] == seq] for p in tables], ignore_index=True)
+    union = union.drop_duplicates(["q", "t", "yaw"]).sort_values(["q", "t"], ignore_index=True)
+    if union.duplicated(["q", "t"]).any():
+        raise ValueError(f"{seq}: a pair is proposed with two different initial yaws")
+    return union[["q", "t"]].to_numpy(dtype=np.int64), union["yaw"].to_numpy(dtype=np.float64)
+
+
+def scans_digest(folder: str | Path) -> str:
+    """SHA-256 over the names and bytes of the visible files of a scan folder."""
+    digest = hashlib.sha256()
+    for path in sorted(p for p in Path(folder).iterdir() if p.is_file() and not p.name.startswith(".")):
+        digest.update(path.name.encode())
+        with path.open("rb") as handle:
+            while chunk := handle.read(_HASH_CHUNK):
+                digest.update(chunk)
+    return digest.hexdigest()
+
+
+def cache_key(scan_digest: str, config: GateConfig) -> str:
+    """16 hex digits identifying the registration settings and the scans a cache belongs to."""
+    settings = f"{config.backend}|{config.voxel_m!r}|{config.max_correspondence_m!r}|{config.max_iterations}"
+    return hashlib.sha256(f"{settings}|{scan_digest}".encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class GateRun:
+    """What one gate job did: the requested rows and how many pairs it registered or reused."""
+
+    table: pd.DataFrame  # the gate rows of the requested pairs, sorted by (q, t)
+    n_requested: int  # unique pairs requested
+    n_registered: int  # pairs registered by this job
+    n_reused: int  # requested pairs found in the cache
+    n_stale: int  # cached pairs dropped because their initial yaw changed
+    cache_size: int  # pairs in the cache after the job
+
+
+def run_gate(
+    cache_path: str | Path,
+    scans: ScanStore,
+    pairs: np.ndarray,
+    init_yaw: np.ndarray,
+    config: GateConfig,
+    *,
+    num_threads: int = 1,
+    progress: bool = True,
+) -> GateRun:
+    """Register the requested pairs not yet in the cache at ``cache_path``, update it, return the requested rows.
+
+    ``pairs`` (M, 2) must be unique, as :func:`gate_requests` returns them, with (M,) initial yaws.
+    """
+    cache_path = Path(cache_path)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(np.unique(pairs, axis=0)) != len(pairs):
+        raise ValueError("the requested pairs must be unique")
+    existing = read_gate_table(cache_path) if cache_path.is_file() else None
+    n_stale = 0
+    if existing is not None and len(pairs):
+        requested = pd.DataFrame({"q": pairs[:, 0], "t": pairs[:, 1], "yaw": init_yaw})
+        both = existing[["q", "t", "init_yaw"]].reset_index().merge(requested, on=["q", "t"])
+        changed = ~((both["yaw"] == both["init_yaw"]) | (both["yaw"].isna() & both["init_yaw"].isna()))
+        n_stale = int(changed.sum())
+        existing = existing.drop(index=both.loc[changed, "index"]).reset_index(drop=True)
+    table, n_registered = update_gate_table(
+        existing, scans, pairs, init_yaw, config, num_threads=num_threads, progress=progress
+    )
+    write_gate_table(table, cache_path)
+    requested_rows = lookup(table, pairs).sort_values(["q", "t"], ignore_index=True)
+    return GateRun(requested_rows, len(pairs), n_registered, len(pairs) - n_registered, n_stale, len(table))

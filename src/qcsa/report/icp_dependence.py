@@ -1,0 +1,72 @@
+"""Table II (``icp_dependence``): admissions with the G-ICP gate off and on, aggregated over descriptors.
+
+Counts are summed over the descriptors' pooled metrics. ``adm`` is the number
+of admitted motion-cluster pairs (TP + FP, repeated factors on one cluster
+pair counted once, see :mod:`qcsa.metrics`), so P = TP / Adm.; ``factors``
+is the number of inserted loop factors (graph edges). ``wrong_meas`` counts
+the reference-positive factors whose G-ICP measurement is off the reference
+relative pose by the reference-loop tolerance or more, out of ``true_factors``
+(see :mod:`qcsa.admission.evaluation`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from qcsa.admission.evaluation import pooled_counts
+from qcsa.report.tables import Column
+
+ICP_DEPENDENCE_COLUMNS = [
+    Column("method", "Method", "l"),
+    Column("gate", "G-ICP gate", "l"),
+    Column("adm", "Adm.", fmt="{:d}"),
+    Column("tp", "TP", fmt="{:d}"),
+    Column("fp", "FP", fmt="{:d}"),
+    Column("P", "P", fmt="{:.3f}"),
+    Column("factors", "Factors", fmt="{:d}"),
+    Column("wrong_meas", "W.meas.", fmt="{:d}"),
+]
+
+
+@dataclass(frozen=True)
+class AuditRow:
+    """One row of Table II: the method's name, the gate setting and the factor policy behind it."""
+
+    method: str
+    gate: str
+    policy: str
+
+
+#: Table II rows of the known factor policies.
+AUDIT_ROWS = {
+    "top1_gate_off": AuditRow("Top1", "off", "top1_gate_off"),
+    "top1": AuditRow("Top1", "on", "top1"),
+}
+
+
+def icp_dependence_rows(rows: list[AuditRow], metrics: dict[str, list[dict]]) -> pd.DataFrame:
+    """One table row per audit row, from the metrics file contents of every descriptor of its policy."""
+    table = []
+    for audit in rows:
+        pooled = [pooled_counts(m) for m in metrics[audit.policy]]
+        counts, check = pooled[0]
+        for more_counts, more_check in pooled[1:]:
+            counts, check = counts + more_counts, check + more_check
+        table.append(
+            {
+                "method": audit.method,
+                "gate": audit.gate,
+                "policy": audit.policy,
+                "adm": counts.accepted,
+                "tp": counts.tp,
+                "fp": counts.fp,
+                "P": counts.precision,
+                "factors": counts.n_factors,
+                "true_factors": check.true_factors,
+                "wrong_meas": check.wrong_measurements,
+                "wrong_meas_share": check.wrong_share,
+            }
+        )
+    return pd.DataFrame(table)

@@ -1,0 +1,203 @@
+"""Table I (``lib_sparse``): loop-factor admission and PGO outcome per descriptor and policy.
+
+The tidy rows (one per (descriptor, policy), plus ``descriptor="Aggregate"``
+per policy and the ``policy="odometry"`` reference) carry the counts behind
+every rate, so the aggregate is exact: counts are summed over descriptors
+(P, R, FA/1k and G-ICP/q are ratios of those sums), ATE mean is the mean of
+the descriptors' mean ATE and ATE max the worst sequence of any descriptor,
+as in the paper's aggregate row. The LaTeX table has one column block per
+policy (:class:`PolicyBlock`), side by side in the order given, like the
+paper's QCSA | Top1+G-ICP layout; a policy added later brings its own block.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from qcsa.admission.evaluation import MeasurementCheck, pooled_counts
+from qcsa.metrics import FactorCounts
+from qcsa.report.tables import _cell, _escape
+
+#: Display names of the paper's descriptor families; other names are printed as they are.
+DESCRIPTOR_LABELS = {
+    "lidar_iris": "LiDAR Iris",
+    "scan_context_pp": "ScanContext++",
+    "ndt_map_code": "NDT-MC",
+    "overlap_transformer": "OT",
+    "logg3d_net": "LoGG3D-Net",
+    "ring_pp": "RING++",
+    "minkloc3d_v2": "MinkLoc3Dv2",
+}
+AGGREGATE = "Aggregate"
+ODOMETRY = "odometry"
+LIB_SPARSE_CSV_COLUMNS = (
+    "descriptor", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max",
+    "wrong_meas_share", "tp", "fp", "n_positive", "query_groups", "gate_evaluations",
+    "true_factors", "wrong_meas",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One LaTeX column of a policy block: header and a format over one or more CSV columns."""
+
+    header: str
+    keys: tuple[str, ...]
+    fmt: str
+
+
+EDGES = Cell("Edges", ("edges",), "{:d}")
+PRECISION = Cell("P", ("P",), "{:.3f}")
+RECALL = Cell("R", ("R",), "{:.3f}")
+FA_1K = Cell("FA/1k", ("FA_1k",), "{:.1f}")
+GICP_Q = Cell("G-ICP/q", ("gicp_q",), "{:.3f}")
+ATE = Cell(r"ATE$_{\mu/\max}$", ("ate_mean", "ate_max"), "{:.3f}/{:.3f}")
+WRONG_MEAS = Cell("W.meas.", ("wrong_meas_share",), "{:.3f}")
+
+
+@dataclass(frozen=True)
+class PolicyBlock:
+    """The columns of one policy in Table I, under a group header."""
+
+    policy: str
+    title: str
+    cells: tuple[Cell, ...]
+
+
+#: Table I blocks of the known policies; the paper shows G-ICP/q only for QCSA (Top1 is 1 per query).
+POLICY_BLOCKS = {
+    "top1": PolicyBlock("top1", "Top1+G-ICP", (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS)),
+}
+
+
+def _row(
+    descriptor: str, policy: str, counts: FactorCounts, check: MeasurementCheck, ate_mean: float, ate_max: float
+) -> dict:
+    return {
+        "descriptor": descriptor,
+        "policy": policy,
+        "edges": counts.n_factors,
+        "P": counts.precision,
+        "R": counts.recall,
+        "FA_1k": counts.fa_per_1k,
+        "gicp_q": counts.gicp_per_query,
+        "ate_mean": ate_mean,
+        "ate_max": ate_max,
+        "wrong_meas_share": check.wrong_share,
+        "tp": counts.tp,
+        "fp": counts.fp,
+        "n_positive": counts.n_positive,
+        "query_groups": counts.n_query_groups,
+        "gate_evaluations": counts.n_gate_evaluations,
+        "true_factors": check.true_factors,
+        "wrong_meas": check.wrong_measurements,
+    }
+
+
+def lib_sparse_rows(metrics: dict[tuple[str, str], dict], odometry: dict) -> pd.DataFrame:
+    """Tidy rows from metrics file contents keyed by (policy, descriptor) and the odometry metrics.
+
+    Rows come per policy (in key order): its descriptors, then its aggregate;
+    the odometry row is last (descriptor ``Aggregate``, counts NaN).
+    """
+    rows = []
+    policies = list(dict.fromkeys(policy for policy, _ in metrics))
+    for policy in policies:
+        entries = [(d, m) for (p, d), m in metrics.items() if p == policy]
+        pooled = [(d, *pooled_counts(m), m["pooled"]) for d, m in entries]
+        for descriptor, counts, check, summary in pooled:
+            rows.append(_row(descriptor, policy, counts, check, summary["ate_mean_m"], summary["ate_max_m"]))
+        total_counts, total_check = pooled[0][1], pooled[0][2]
+        for _, counts, check, _ in pooled[1:]:
+            total_counts, total_check = total_counts + counts, total_check + check
+        ate_mean = float(np.mean([summary["ate_mean_m"] for *_, summary in pooled]))
+        ate_max = float(np.max([summary["ate_max_m"] for *_, summary in pooled]))
+        rows.append(_row(AGGREGATE, policy, total_counts, total_check, ate_mean, ate_max))
+    odometry_row = dict.fromkeys(LIB_SPARSE_CSV_COLUMNS, np.nan)
+    odometry_row |= {
+        "descriptor": AGGREGATE,
+        "policy": ODOMETRY,
+        "edges": 0,
+        "ate_mean": odometry["pooled"]["ate_mean_m"],
+        "ate_max": odometry["pooled"]["ate_max_m"],
+    }
+    rows.append(odometry_row)
+    return pd.DataFrame(rows, columns=list(LIB_SPARSE_CSV_COLUMNS))
+
+
+def _format(row: dict, cell: Cell) -> str:
+    values = [row[key] for key in cell.keys]
+    if len(values) == 1:
+        return _cell(values[0], cell.fmt)
+    return "--" if any(pd.isna(v) for v in values) else cell.fmt.format(*values)
+
+
+def lib_sparse_latex(
+    rows: pd.DataFrame, blocks: list[PolicyBlock], descriptors: list[str], caption: str, label: str
+) -> str:
+    """Table I as a booktabs ``table*``: a descriptor column, then one column block per policy."""
+    n_columns = 1 + sum(len(b.cells) for b in blocks)
+    spec = "l" + "".join("|" + "r" * len(b.cells) for b in blocks)
+    groups = [
+        rf"\multicolumn{{{len(b.cells)}}}{{c{'|' if i < len(blocks) - 1 else ''}}}{{{b.title}}}"
+        for i, b in enumerate(blocks)
+    ]
+    headers = ["Descriptor", *(c.header for b in blocks for c in b.cells)]
+    lines = [
+        "% Generated by the QCSA pipeline; do not edit by hand.",
+        r"\begin{table*}[t]",
+        r"\centering",
+        rf"\caption{{{caption}}}",
+        rf"\label{{{label}}}",
+        r"\setlength{\tabcolsep}{3pt}",
+        r"\scriptsize",
+        rf"\begin{{tabular}}{{{spec}}}",
+        r"\toprule",
+        " & " + " & ".join(groups) + r" \\",
+        " & ".join(headers) + r" \\",
+        r"\midrule",
+    ]
+    indexed = {(r["descriptor"], r["policy"]): r for r in rows.to_dict(orient="records")}
+
+    def line(descriptor: str, name: str, bold: bool) -> str:
+        cells = [name]
+        for block in blocks:
+            row = indexed[(descriptor, block.policy)]
+            cells += [_format(row, cell) for cell in block.cells]
+        if bold:
+            cells = [rf"\textbf{{{c}}}" for c in cells]
+        return " & ".join(cells) + r" \\"
+
+    lines += [line(d, _escape(DESCRIPTOR_LABELS.get(d, d)), False) for d in descriptors]
+    lines += [r"\midrule", line(AGGREGATE, AGGREGATE, True), r"\midrule"]
+    odometry = indexed[(AGGREGATE, ODOMETRY)]
+    lines += [
+        rf"\multicolumn{{{n_columns}}}{{l}}{{Reference: Odometry only (no loop closure) "
+        rf"ATE$_{{\mu/\max}}$ = {odometry['ate_mean']:.3f} / {odometry['ate_max']:.3f} m.}} \\",
+        r"\bottomrule",
+        r"\end{tabular}",
+        r"\end{table*}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_lib_sparse(
+    rows: pd.DataFrame,
+    blocks: list[PolicyBlock],
+    descriptors: list[str],
+    tex_path: str | Path,
+    csv_path: str | Path,
+    caption: str,
+    label: str = "tab:lib_sparse",
+) -> None:
+    """Write Table I as LaTeX and the tidy rows as CSV (numbers unrounded)."""
+    tex_path, csv_path = Path(tex_path), Path(csv_path)
+    tex_path.parent.mkdir(parents=True, exist_ok=True)
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    tex_path.write_text(lib_sparse_latex(rows, blocks, descriptors, caption, label))
+    rows.to_csv(csv_path, index=False)

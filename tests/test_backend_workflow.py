@@ -1,0 +1,156 @@
+"""End to end on config/test.yaml: proposals -> gate -> factors -> PGO -> tables, and the gate cache.
+
+The second part adds a policy through a scratch Snakefile that includes the
+repository's: its proposals are the Top1 pairs plus the rank-2 candidate of
+every tenth query, so re-running the gate must register exactly those rank-2
+pairs that Top1 did not already propose, and nothing else.
+"""
+
+import re
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from qcsa.admission.factors import FactorSet
+from qcsa.admission.proposals import read_proposals
+from qcsa.gate import lookup, read_gate_table
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.workflow
+
+RESULTS = "results/library_test"
+SEQUENCES = ("t01", "t02")
+DESCRIPTORS = ("scan_context_pp", "lidar_iris", "ndt_map_code", "ring_pp")
+TARGETS = [
+    "paper_tables/lib_sparse.tex",
+    "paper_tables/icp_dependence.tex",
+    *(f"{RESULTS}/figures/trajectories/top1/{seq}.png" for seq in SEQUENCES),
+]
+# The second policy's gate jobs are re-run for one descriptor (the others would behave the same).
+SECOND_DESCRIPTOR = "scan_context_pp"
+GATE_TABLES = [f"{RESULTS}/gate/{SECOND_DESCRIPTOR}/{seq}.parquet" for seq in SEQUENCES]
+COUNTER = re.compile(r"gate counter: requested (\d+), newly registered (\d+), reused (\d+)")
+
+SECOND_POLICY = f'''
+include: "{ROOT / "Snakefile"}"
+
+
+rule top2_proposals:
+    input:
+        scores=expand(f"{{RESULTS}}/scores/{{{{descriptor}}}}/{{{{seq}}}}.npz", seq=SEQUENCES, allow_missing=True),
+    output:
+        f"{{RESULTS}}/proposals/top2/{{{{descriptor}}}}.parquet",
+    log:
+        f"{{LOGS}}/top2_proposals/{{{{descriptor}}}}.log",
+    run:
+        import pandas as pd
+        from qcsa.admission.proposals import write_proposals
+        from qcsa.admission.top1 import top1_proposals
+        from qcsa.scores import ScoreFile
+
+        tables = []
+        for path in input.scores:
+            score_file = ScoreFile.load(path)
+            top1 = top1_proposals(score_file)
+            q = top1["q"].to_numpy()
+            second = score_file.topm_idx[q, 1]
+            rank2 = top1.assign(t=second, rank=2, score=score_file.topm_score[q, 1], yaw=score_file.topm_yaw[q, 1])
+            tables += [top1, rank2[(second >= 0) & (q % 10 == 0)]]
+        write_proposals(pd.concat(tables, ignore_index=True).assign(role="top2"), output[0])
+
+
+PROPOSAL_POLICIES.append("top2")
+'''
+
+
+def snakemake(workdir, snakefile, *args):
+    command = [
+        sys.executable, "-m", "snakemake", "-j2",
+        "--snakefile", str(snakefile),
+        "--directory", str(workdir),
+        *args,
+        "--configfile", str(ROOT / "config" / "test.yaml"),  # last: it takes several values
+    ]  # fmt: skip
+    return subprocess.run(command, capture_output=True, text=True, timeout=900)
+
+
+def gate_counters(workdir, descriptors) -> dict[tuple[str, str], tuple[int, int, int]]:
+    """(requested, newly registered, reused) from the last counter line of the descriptors' gate logs."""
+    counters = {}
+    for descriptor in descriptors:
+        for seq in SEQUENCES:
+            log = (workdir / "logs" / "library_test" / "gate" / descriptor / f"{seq}.log").read_text()
+            counters[descriptor, seq] = tuple(int(n) for n in COUNTER.findall(log)[-1])
+    return counters
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The workdir with the gate counters and tables after the first run, then after adding the second policy."""
+    workdir = tmp_path_factory.mktemp("backend")
+    first = snakemake(workdir, ROOT / "Snakefile", *TARGETS)
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    before = {
+        "counters": gate_counters(workdir, DESCRIPTORS),
+        "gate": [read_gate_table(workdir / path) for path in GATE_TABLES],
+        "nothing_to_do": snakemake(workdir, ROOT / "Snakefile", "-n", *TARGETS),
+    }
+    # Snakemake takes the Snakefile's directory as workflow.basedir: give the scratch one the repo's layout.
+    scratch = tmp_path_factory.mktemp("scratch_workflow")
+    for name in ("workflow", "config"):
+        (scratch / name).symlink_to(ROOT / name)
+    (scratch / "Snakefile").write_text(SECOND_POLICY)
+    second = snakemake(workdir, scratch / "Snakefile", *GATE_TABLES)
+    assert second.returncode == 0, second.stdout[-3000:] + second.stderr[-3000:]
+    after = {
+        "counters": gate_counters(workdir, [SECOND_DESCRIPTOR]),
+        "gate": [read_gate_table(workdir / path) for path in GATE_TABLES],
+    }
+    return workdir, before, after
+
+
+def test_backend_writes_tables_figures_and_metrics(runs):
+    workdir, before, _ = runs
+    results = workdir / RESULTS
+    lib_sparse = pd.read_csv(results / "tables" / "lib_sparse.csv")
+    columns = ("descriptor", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "wrong_meas_share")
+    assert set(columns) <= set(lib_sparse.columns)
+    assert set(lib_sparse["descriptor"]) == {*DESCRIPTORS, "Aggregate"}
+    assert lib_sparse["policy"].tolist().count("odometry") == 1
+    top1 = lib_sparse[lib_sparse["policy"] == "top1"]
+    assert (top1["gicp_q"] == 1.0).all() and (top1["ate_mean"] > 0).all()
+    icp = pd.read_csv(results / "tables" / "icp_dependence.csv")
+    assert icp[["method", "gate"]].to_numpy().tolist() == [["Top1", "off"], ["Top1", "on"]]
+    assert (icp["tp"] + icp["fp"] == icp["adm"]).all() and icp["adm"].iloc[0] >= icp["adm"].iloc[1]
+    for name in ("lib_sparse", "icp_dependence"):
+        assert r"\toprule" in (workdir / "paper_tables" / f"{name}.tex").read_text()
+    for seq in SEQUENCES:
+        assert (results / "figures" / "trajectories" / "top1" / f"{seq}.png").stat().st_size > 10_000
+    factors = FactorSet.load(results / "factors" / "top1_gate_off" / "lidar_iris.parquet")
+    proposals = read_proposals(results / "proposals" / "top1" / "lidar_iris.parquet")
+    assert len(factors.factors) == len(proposals)  # gate off: every Top1 proposal is a factor
+    assert "Nothing to be done" in before["nothing_to_do"].stdout + before["nothing_to_do"].stderr
+
+
+def test_second_policy_registers_only_pairs_never_gated(runs):
+    workdir, before, after = runs
+    results = workdir / RESULTS
+    for (descriptor, seq), (requested, registered, reused) in before["counters"].items():
+        assert registered == requested and reused == 0
+    top1 = read_proposals(results / "proposals" / "top1" / f"{SECOND_DESCRIPTOR}.parquet")
+    top2 = read_proposals(results / "proposals" / "top2" / f"{SECOND_DESCRIPTOR}.parquet")
+    for seq in SEQUENCES:
+        old = set(map(tuple, top1.loc[top1["seq"] == seq, ["q", "t"]].to_numpy()))
+        union = old | set(map(tuple, top2.loc[top2["seq"] == seq, ["q", "t"]].to_numpy()))
+        requested, registered, reused = after["counters"][SECOND_DESCRIPTOR, seq]
+        assert (requested, registered, reused) == (len(union), len(union - old), len(old))
+        cache = read_gate_table(next((results / "gate_cache" / SECOND_DESCRIPTOR / seq).glob("*.parquet")))
+        assert len(cache) == len(union)
+        gated = read_gate_table(results / "gate" / SECOND_DESCRIPTOR / f"{seq}.parquet")
+        assert set(map(tuple, gated[["q", "t"]].to_numpy())) == union
+    assert any(registered > 0 for _, registered, _ in after["counters"].values())
+    # Top1's rows come back unchanged (same transforms, same runtime): they were not registered again.
+    for old, new in zip(before["gate"], after["gate"], strict=True):
+        pd.testing.assert_frame_equal(lookup(new, old[["q", "t"]].to_numpy()), old)

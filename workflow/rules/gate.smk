@@ -1,0 +1,33 @@
+# The shared G-ICP gate (DESIGN.md §4): one job per (descriptor, sequence) registers the union of all
+# policies' proposals once. Registrations are cached outside the declared outputs (Snakemake deletes
+# those before re-running a job) in gate_cache/{descriptor}/{seq}/<key>.parquet, keyed by the
+# registration settings and the scans, so adding a policy registers only pairs never registered.
+# Needs admission.smk (PROPOSAL_POLICIES).
+
+
+def gate_proposals(wildcards):
+    """Proposal tables of every policy for the job's descriptor (PROPOSAL_POLICIES read at DAG time)."""
+    return expand(f"{RESULTS}/proposals/{{policy}}/{wildcards.descriptor}.parquet", policy=PROPOSAL_POLICIES)
+
+
+rule gate:
+    """G-ICP registration of every proposed pair of one sequence not yet in the cache, and the gate table."""
+    input:
+        proposals=gate_proposals,
+        keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
+        scans=f"{RESULTS}/sequences/{{seq}}/scans",
+    output:
+        f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet",
+    params:
+        gate=config["gate"],
+        cache_dir=lambda wc: f"{RESULTS}/gate_cache/{wc.descriptor}/{wc.seq}",
+        code=code("gate.py"),
+    threads: 1
+    log:
+        f"{LOGS}/gate/{{descriptor}}/{{seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/gate/{{descriptor}}/{{seq}}.tsv"
+    message:
+        "--- Gating the {wildcards.descriptor} proposals of {wildcards.seq}."
+    script:
+        "../scripts/gate.py"

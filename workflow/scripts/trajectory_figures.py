@@ -1,0 +1,33 @@
+"""Per sequence: reference, odometry-only and optimised trajectories of one policy, one panel per descriptor."""
+
+from script_logging import log_to_rule_log
+
+from qcsa.admission.evaluation import read_trajectories
+from qcsa.admission.factors import FactorSet
+from qcsa.io import planar_poses, read_keyframes
+from qcsa.metrics import ate_xy_rmse
+from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
+from qcsa.report.trajectories import TrajectoryPanel, plot_sequence_trajectories
+
+log = log_to_rule_log(snakemake)
+inputs, params = snakemake.input, snakemake.params
+odometry = read_trajectories(inputs.odometry)
+estimates = [read_trajectories(path) for path in inputs.trajectories]
+factor_sets = [FactorSet.load(path) for path in inputs.factors]
+for seq, keyframes_path, figure in zip(params.sequences, inputs.keyframes, snakemake.output, strict=True):
+    reference_xy = planar_poses(read_keyframes(keyframes_path), "ref")[:, :2]
+    panels = []
+    for descriptor, estimate, factor_set in zip(params.descriptors, estimates, factor_sets, strict=True):
+        factors = factor_set.of(seq)
+        panels.append(
+            TrajectoryPanel(
+                title=f"{snakemake.wildcards.policy}, {DESCRIPTOR_LABELS.get(descriptor, descriptor)}",
+                estimate_xy=estimate[seq][:, :2],
+                factor_pairs=factors[["q", "t"]].to_numpy(),
+                false_factor=~factors["reference_positive"].to_numpy(),
+                ate_m=ate_xy_rmse(reference_xy, estimate[seq][:, :2]),
+            )
+        )
+    odometry_xy = odometry[seq][:, :2]
+    plot_sequence_trajectories(seq, reference_xy, odometry_xy, ate_xy_rmse(reference_xy, odometry_xy), panels, figure)
+    log.info("%s: %s", seq, figure)
