@@ -158,3 +158,13 @@ def test_import_sequence_selects_on_odometry(tmp_path):
     assert count == len(sequence) == 5
     np.testing.assert_array_equal(sequence.keyframes["frame_id"], [0, 2, 4, 6, 8])
     np.testing.assert_array_equal(sequence.scans.load(3)[:, 0], 6.0)
+
+
+class _ShortReader(_ListReader):
+    def frames(self, frame_ids):
+        yield from list(super().frames(frame_ids))[:-1]
+
+
+def test_import_sequence_refuses_missing_scans(tmp_path):
+    with pytest.raises(SequenceFormatError, match="4 scans read for 5 selected keyframes"):
+        import_sequence(_ShortReader(tmp_path, 10), tmp_path / "seq", 0.5, 20.0)

@@ -69,8 +69,12 @@ def import_sequence(
         raise SequenceFormatError(f"{reader.source}: timestamps not strictly increasing at frame {bad}")
     keep = select_keyframes(odo[:, :3], odo[:, 3:], min_translation_m, min_rotation_deg)
     writer = PointCloudWriter(out_dir / "scans")
+    written = 0
     for frame in reader.frames(frame_ids[keep]):
         writer.append(frame.points)
+        written += 1
+    if written != len(keep):
+        raise SequenceFormatError(f"{reader.source}: {written} scans read for {len(keep)} selected keyframes")
     writer.close()
     out_dir.mkdir(parents=True, exist_ok=True)
     write_keyframes(keyframe_table(frame_ids[keep], stamps[keep], ref[keep], odo[keep]), out_dir / "keyframes.parquet")
