@@ -20,7 +20,7 @@ import pandas as pd
 
 from qcsa.admission.evaluation import MeasurementCheck, pooled_counts
 from qcsa.metrics import FactorCounts
-from qcsa.report.tables import _cell, _escape
+from qcsa.report.tables import escape_latex, format_cell
 
 #: Display names of the paper's descriptor families; other names are printed as they are.
 DESCRIPTOR_LABELS = {
@@ -132,7 +132,7 @@ def lib_sparse_rows(metrics: dict[tuple[str, str], dict], odometry: dict) -> pd.
 def _format(row: dict, cell: Cell) -> str:
     values = [row[key] for key in cell.keys]
     if len(values) == 1:
-        return _cell(values[0], cell.fmt)
+        return format_cell(values[0], cell.fmt)
     return "--" if any(pd.isna(v) for v in values) else cell.fmt.format(*values)
 
 
@@ -172,7 +172,7 @@ def lib_sparse_latex(
             cells = [rf"\textbf{{{c}}}" for c in cells]
         return " & ".join(cells) + r" \\"
 
-    lines += [line(d, _escape(DESCRIPTOR_LABELS.get(d, d)), False) for d in descriptors]
+    lines += [line(d, escape_latex(DESCRIPTOR_LABELS.get(d, d)), False) for d in descriptors]
     lines += [r"\midrule", line(AGGREGATE, AGGREGATE, True), r"\midrule"]
     odometry = indexed[(AGGREGATE, ODOMETRY)]
     lines += [

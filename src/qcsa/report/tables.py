@@ -18,15 +18,17 @@ class Column:
     fmt: str = "{}"
 
 
-def _escape(text: str) -> str:
+def escape_latex(text: str) -> str:
+    """Text with the LaTeX special characters of table cells escaped."""
     for char, replacement in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#")):
         text = text.replace(char, replacement)
     return text
 
 
-def _cell(value, fmt: str) -> str:
+def format_cell(value, fmt: str) -> str:
+    """One LaTeX cell: strings escaped, missing numbers as --, other values through ``fmt``."""
     if isinstance(value, str):
-        return _escape(value)
+        return escape_latex(value)
     if pd.isna(value):
         return "--"
     return fmt.format(value)
@@ -54,7 +56,7 @@ def latex_table(
         if i:
             lines.append(r"\midrule")
         for _, row in block.iterrows():
-            lines.append(" & ".join(_cell(row[c.key], c.fmt) for c in columns) + r" \\")
+            lines.append(" & ".join(format_cell(row[c.key], c.fmt) for c in columns) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
     return "\n".join(lines)
 
