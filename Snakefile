@@ -5,11 +5,13 @@
 #   labels/<seq>.npz                             reference loops, clusters, segments
 #   descriptors/<descriptor>/<seq>.npy           one descriptor per keyframe
 #   scores/<descriptor>/<seq>.npz                score matrix, top-M candidates, yaw estimates
+#   calibration/<descriptor>/h<a>-<b>/fold-<seq>.npz  LOSO LLR maps and hard-negative maxima per horizon
 #   proposals/<policy>/<descriptor>.parquet      pairs a policy wants verified by the gate
 #   gate/<descriptor>/<seq>.parquet              G-ICP result of every proposed pair (registered once:
 #                                                gate_cache/ keeps registrations across runs)
 #   factors/<policy>/<descriptor>.parquet        inserted loop factors with measurements
 #   pgo/<policy>/<descriptor>.parquet            optimised SE(2) poses; metrics/<policy>/<descriptor>.json
+#   llr_stages/<stage>/<descriptor>.json         pair-level LLR ablation stages (Table V)
 #   tables/*.csv, figures/*                      tidy tables and figures
 #   <paper_tables_dir>/*.tex                     the paper's tables (tracked)
 # Logs: logs/<dataset>/<rule>/<wildcards>.log; timings: results/<dataset>/benchmarks/.
@@ -27,9 +29,12 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/labels.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/descriptors.smk"
+include: "workflow/rules/calibration.smk"
 include: "workflow/rules/admission.smk"
 include: "workflow/rules/gate.smk"
 include: "workflow/rules/pgo.smk"
+include: "workflow/rules/sweeps.smk"
+include: "workflow/rules/same_budget.smk"
 
 
 rule all:
@@ -42,3 +47,7 @@ rule all:
         rules.lib_sparse_table.output,
         rules.icp_dependence_table.output,
         expand(rules.trajectory_figures.output, policy=LIB_SPARSE_POLICIES),
+        expand(rules.llr_figure.output[0], descriptor=DESCRIPTORS),
+        rules.qcs_sensitivity_table.output,
+        rules.qcs_ablation_table.output,
+        rules.same_budget.output,

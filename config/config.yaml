@@ -50,24 +50,29 @@ simulation:
     member_thickness_m: 0.02
     # Ceiling height.
     ceiling_m: 3.2
-    # Distinct book arrangements repeated over the bays (1 = every bay alike).
-    n_book_templates: 3
+    # Distinct book arrangements, each used by equally many bay faces (1 = every face alike; >= the number of
+    # bay faces, 864 here, = every face its own books, as in a real library).
+    n_book_templates: 1000
     # Book spine width range [min, max], metres.
     book_width_m: [0.02, 0.06]
     # Book height range as a fraction [min, max] of the clear height of a shelf level.
-    book_height_fraction: [0.55, 0.95]
+    book_height_fraction: [0.4, 0.98]
+    # Books per run [min, max]: a run (a series, a subject section) shares height, depth and recess.
+    book_run_length: [5, 30]
+    # Height of each book within its run varies by +- this fraction of the clear height.
+    book_height_jitter: 0.05
     # Book depth range [min, max] from the spine into the shelf, metres.
     book_depth_m: [0.15, 0.27]
     # Chance a book of the template is missing in a given bay.
     p_book_missing: 0.05
-    # Chance per shelf level of an empty 0.2-0.6 m run.
-    p_gap_run: 0.1
+    # Chance per shelf level and bay face of an empty run (shelves are not full).
+    p_gap_run: 0.3
     # Length range [min, max] of such an empty run, metres.
-    gap_run_m: [0.2, 0.6]
-    # Maximum random recess of book spines behind the shelf front.
-    book_setback_m: 0.02
-    # Chance per row segment that its units are taller or shorter than nominal.
-    p_unit_tall: 0.1
+    gap_run_m: [0.2, 0.8]
+    # Maximum random recess of a run of books behind the shelf front.
+    book_setback_m: 0.06
+    # Chance per row segment that its units are taller or shorter than nominal (libraries mix unit sizes).
+    p_unit_tall: 0.5
     # Height change of such a taller/shorter unit.
     unit_height_jitter_m: 0.4
     # Free half-width kept around every drive line (objects never come closer), metres.
@@ -96,6 +101,14 @@ simulation:
     wall_feature_depth_m: [0.3, 0.8]
     # Height range [min, max] of a wall feature, metres.
     wall_feature_height_m: [0.8, 2.4]
+    # Light fittings, ducts and signs hanging from the ceiling at irregular positions.
+    n_ceiling_fixtures: 500
+    # Length range [min, max] of a ceiling fixture (along x or y), metres.
+    ceiling_fixture_length_m: [0.6, 2.4]
+    # Width range [min, max] of a ceiling fixture, metres.
+    ceiling_fixture_width_m: [0.15, 0.6]
+    # How far a fixture hangs below the ceiling, range [min, max], metres.
+    ceiling_fixture_drop_m: [0.05, 0.15]
   # World seed for the training sequences (same family, different instance).
   training_world_seed: 1007
   # A spinning OS1-like LiDAR, cast against the world mesh with Open3D.
@@ -136,13 +149,20 @@ simulation:
     aisle_preference: 0.6
     # Chance per junction, while wandering, to head back to an earlier junction along the shortest lane path (makes revisits).
     revisit_preference: 0.5
-  # Route per sequence: seed and length_m (metres); lib01-05: first seeds from 101 with >= 5 % same- and opposite-direction revisits.
+    # Chance per junction, while wandering, to drive laps around a block of shelving (a mapping robot closing loops).
+    loop_preference: 0.1
+    # Laps driven around such a block, each in the same direction.
+    loop_laps: 2
+    # Length range [min, max] of one lap, metres.
+    loop_length_m: [35.0, 60.0]
+  # Route per sequence: seed and length_m (metres); lib01-05: in order, the first seeds from 101 up whose keyframes
+  # have >= 20 % same- and >= 5 % opposite-direction revisits (< 0.5 m, < 12 deg or > 168 deg, >= 25 keyframes older).
   routes:
-    lib01: {seed: 116, length_m: 100.0}
-    lib02: {seed: 120, length_m: 100.0}
-    lib03: {seed: 122, length_m: 110.0}
-    lib04: {seed: 125, length_m: 120.0}
-    lib05: {seed: 126, length_m: 250.0}
+    lib01: {seed: 109, length_m: 100.0}
+    lib02: {seed: 137, length_m: 100.0}
+    lib03: {seed: 150, length_m: 110.0}
+    lib04: {seed: 168, length_m: 120.0}
+    lib05: {seed: 169, length_m: 250.0}
     train01: {seed: 201, length_m: 150.0}
     train02: {seed: 202, length_m: 150.0}
     train03: {seed: 203, length_m: 150.0}
@@ -150,14 +170,14 @@ simulation:
   odometry:
     # "drift" = integrated noisy keyframe motion (default); "kiss_icp" = KISS-ICP on a 10 Hz scan stream.
     kind: drift
-    # Drift model, calibrated on lib01-05 to odometry-only ATE mean 0.59 m, worst 2.05 m (lib05).
+    # Drift model, calibrated on lib01-05 to odometry-only ATE mean 0.66 m, worst 1.27 m (lib05; paper 0.582 / 2.175 m).
     drift:
       # Translation noise (1 sigma) per metre travelled, along both axes.
       translation_noise_per_m: 0.01
       # Yaw noise per keyframe step (1 sigma), degrees.
-      yaw_noise_deg: 0.15
+      yaw_noise_deg: 0.05
       # Magnitude of the per-sequence yaw bias, degrees per metre (random sign).
-      yaw_bias_deg_per_m: 0.03
+      yaw_bias_deg_per_m: 0.05
     # KISS-ICP odometry (pip kiss-icp) on a dense simulated scan stream.
     kiss_icp:
       # Frame spacing of the odometry stream (0.1 m = 10 Hz at 1 m/s).
@@ -214,7 +234,8 @@ aliasing:
   wrong_far_m: 5.0
 
 # Global descriptors: name -> {kind, params}. kind is a built-in (scan_context_pp,
-# lidar_iris, ndt_map_code, ring_pp) or "package.module:Class" for your own
+# lidar_iris, ndt_map_code, ring_pp; learned: overlap_transformer, logg3d_net,
+# minkloc3d_v2) or "package.module:Class" for your own
 # qcsa.descriptors.Descriptor subclass (see README, "Adding a descriptor"); params
 # are the constructor's keyword arguments, all required. Indoor re-tuning against
 # the official outdoor values is marked "indoor": the embedded library's ranges are
@@ -326,6 +347,130 @@ descriptors:
       neighbours: 30
       # One centroid per voxel of this size before the features, metres (0 = duplicates only, as official).
       voxel_m: 0.1
+  # OverlapTransformer (qcsa.descriptors.learned): range image -> transformer -> NetVLAD, 256-D, L2 distance.
+  overlap_transformer:
+    # Built-in family name.
+    kind: overlap_transformer
+    # Constructor arguments.
+    params:
+      # Checkpoint file, loaded strictly (released: pretrained_overlap_transformer.pth.tar, KITTI), or null = train on training_sequences (below).
+      weights: null
+      # Range-image rows (released 64, KITTI HDL-64; = simulation.lidar.beams).
+      height: 64
+      # Range-image columns (released 900).
+      width: 900
+      # Top of the projected vertical field of view, degrees (released +3, HDL-64; here the embedded LiDAR's +22.5).
+      fov_up_deg: 22.5
+      # Bottom of the projected vertical field of view, degrees (released -25; here the embedded LiDAR's -22.5).
+      fov_down_deg: -22.5
+      # Points at or beyond this range are dropped, metres (released 80; the embedded LiDAR reaches 50).
+      max_range_m: 80.0
+      # Pixel value = range / this, rounded to uint8 (released 1 m: whole metres, as the PNGs the model was trained on).
+      range_unit_m: 1.0
+      # Scans per forward pass in the extraction.
+      batch_size: 16
+      # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
+      threads: 2
+      # Training when weights is null (released: KITTI 03-09, Adam 5e-6, 100 epochs on a GPU; here a fixed CPU budget).
+      training:
+        # Optimiser steps: the fixed training budget (one step = one query with its positives and negatives).
+        steps: 40
+        # Seed of the initial weights and of the batch draws.
+        seed: 0
+        # Adam learning rate (released 5e-6; 1e-4 and more collapsed the descriptors in short runs).
+        learning_rate: 1.0e-5
+        # Adam weight decay (released 0).
+        weight_decay: 0.0
+        # Positives: reference positions within this distance, metres (indoor, = aliasing.revisit_radius_m; released: scan overlap >= 0.3).
+        positive_m: 1.0
+        # Negatives: reference positions farther than this, metres (indoor; = aliasing.wrong_far_m).
+        negative_m: 5.0
+        # Positives per query (released 6).
+        positives: 6
+        # Negatives per query (released 6).
+        negatives: 6
+        # Triplet margin on squared L2 distances (released 0.5).
+        margin: 0.5
+  # LoGG3D-Net (qcsa.descriptors.learned): sparse SPVCNN + second-order pooling, 256-D, cosine distance.
+  logg3d_net:
+    # Built-in family name.
+    kind: logg3d_net
+    # Constructor arguments.
+    params:
+      # Checkpoint file, loaded strictly (released: the KITTI / MulRan .pth files), or null = train on training_sequences.
+      weights: null
+      # Voxel size, metres; features x, y, z and intensity (0: the embedded scans have none). Budget deviation: released 0.10 m (8-16k voxels per embedded scan) takes seconds per scan on 2 CPU cores, 0.5 m (~800 voxels) ~0.25 s.
+      voxel_m: 0.5
+      # Scans per forward pass in the extraction.
+      batch_size: 4
+      # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
+      threads: 2
+      # Training when weights is null (released: scene quadruplet + point contrastive loss, Adam 1e-3, 50 epochs).
+      training:
+        # Optimiser steps: the fixed training budget (one step = one quadruplet tuple).
+        steps: 20
+        # Seed of the initial weights and of the batch draws.
+        seed: 0
+        # Adam learning rate (released 1e-3).
+        learning_rate: 1.0e-3
+        # Adam weight decay (released 0).
+        weight_decay: 0.0
+        # Positives: reference positions within this distance, metres (indoor, = aliasing.revisit_radius_m; released 3 m).
+        positive_m: 1.0
+        # Negatives: reference positions farther than this, metres (indoor; released 20 m).
+        negative_m: 5.0
+        # Positives per query (released 2).
+        positives: 2
+        # Negatives per query (released 2).
+        negatives: 2
+        # Margin of the query-negative terms on squared L2 distances (released 0.5).
+        margin: 0.5
+        # Margin of the negative-other-negative terms (released 0.3).
+        second_margin: 0.3
+  # MinkLoc3Dv2 (qcsa.descriptors.learned): sparse FPN + ECA + GeM on a PointNetVLAD-style submap, 256-D, L2 distance.
+  minkloc3d_v2:
+    # Built-in family name.
+    kind: minkloc3d_v2
+    # Constructor arguments.
+    params:
+      # Checkpoint file, loaded strictly (released: weights/minkloc3dv2_{baseline,refined}.pth), or null = train on training_sequences.
+      weights: null
+      # Points per submap, drawn from the cropped scan (released 4096).
+      n_points: 4096
+      # Quantisation step of the [-1, 1] submap coordinates (released 0.01).
+      quantization: 0.01
+      # Seed of the point draw (the same for every scan).
+      sample_seed: 0
+      # Points farther than this horizontally are cropped, metres (indoor; released submaps: 20 m x 20 m x ~10 m regions of a map).
+      crop_radius_m: 20.0
+      # Points at or below this sensor-frame z are the ground and removed, metres (indoor: 0.1 m above the floor = -0.8 + 0.1).
+      ground_z_m: -0.7
+      # Scans per forward pass in the extraction.
+      batch_size: 16
+      # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
+      threads: 2
+      # Training when weights is null (released: truncated smooth AP, batches of 2048, Adam 1e-3, 400 epochs).
+      training:
+        # Optimiser steps: the fixed training budget (one step = one batch of places).
+        steps: 20
+        # Seed of the initial weights and of the batch draws.
+        seed: 0
+        # Adam learning rate (released 1e-3).
+        learning_rate: 1.0e-3
+        # Adam weight decay (released 1e-4).
+        weight_decay: 1.0e-4
+        # Positives: reference positions within this distance, metres (indoor, = aliasing.revisit_radius_m; released 10 m).
+        positive_m: 1.0
+        # Negatives: reference positions farther than this, metres (indoor; released 50 m).
+        negative_m: 5.0
+        # Places per batch, more than negative_m apart (budget: released batches hold 2048 submaps).
+        places: 8
+        # Keyframes per place (the anchor and its positives).
+        scans_per_place: 2
+        # Most similar positives per anchor in the truncated smooth AP (released 4).
+        positives_per_query: 4
+        # Sigmoid temperature of the smooth rank (released 0.01).
+        tau: 0.01
 
 # QCSA at the paper's main operating point (Sec. IV-B, implementation details).
 qcsa:
@@ -341,6 +486,12 @@ qcsa:
   representatives: [first, middle, last]
   # After an acceptance, the same motion-cluster pair is suppressed for this many frames.
   suppression_frames: 120
+  # Points of the score grid the clipped LLR map is tabulated on (linear interpolation between them).
+  kde_grid_points: 512
+  # A likelihood fitted from fewer scores than this gives no evidence (nothing triggers; logged).
+  kde_min_samples: 10
+  # KDE bandwidth floor as a fraction of the pooled score span (guards zero-variance samples; logged).
+  kde_min_bandwidth_fraction: 0.01
 
 # LLR ablation stages (Table V).
 llr_tests:
@@ -350,6 +501,10 @@ llr_tests:
   reject_llr: -6.9
   # Pair-level LOSO quantile level gamma (Stage 3).
   pair_quantile_gamma: 0.99
+  # The generic non-loop null (Stage 1) is fitted to at most this many reference-negative scores per sequence.
+  generic_null_max_samples: 20000
+  # Seed of that draw.
+  seed: 0
 
 # The shared G-ICP gate.
 gate:
@@ -379,12 +534,16 @@ pgo:
 seqslam:
   # Sequence length d_s, frames.
   sequence_length: 10
-  # Local contrast-enhancement window R, frames.
+  # Local contrast-enhancement window R, frames: each score is normalised by the mean and sample std of
+  # the scores of the same query against the database keyframes within +-R/2 (OpenSeqSLAM).
   contrast_window: 20
-  # Slowest trajectory velocity.
+  # Slowest trajectory velocity, database keyframes per query keyframe.
   v_min: 0.8
-  # Fastest trajectory velocity.
+  # Fastest trajectory velocity, database keyframes per query keyframe.
   v_max: 1.2
+  # Uniqueness window, frames: a match's SeqSLAM score is its trajectory cost over the best cost whose end
+  # lies more than half this window away (OpenSeqSLAM's Rwindow; lower is a more distinctive match).
+  uniqueness_window: 10
 
 # Sensitivity sweeps (Table III), one parameter at a time around the main point.
 sweeps:

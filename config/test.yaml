@@ -1,8 +1,11 @@
 # Tiny overlay for the end-to-end test: two short sequences in a small world
 # with a coarse LiDAR. Use with --configfile config/test.yaml.
 dataset: library_test
+# Keep the tracked paper_tables/ for the default run.
+paper_tables_dir: results/library_test/paper_tables
 sequences: [t01, t02]
-training_sequences: []
+# One short training route (in the training world) for the learned families.
+training_sequences: [tt01]
 simulation:
   world:
     n_rows: 6
@@ -10,6 +13,21 @@ simulation:
   lidar:
     beams: 32
     columns: 512
+  # t01, t02: the first seeds from 11 up (distinct) whose keyframes have >= 15 reference loop pairs, so
+  # every LOSO fold has loops to calibrate on.
   routes:
-    t01: {seed: 11, length_m: 60.0}
-    t02: {seed: 12, length_m: 70.0}
+    t01: {seed: 12, length_m: 60.0}
+    t02: {seed: 15, length_m: 70.0}
+    tt01: {seed: 13, length_m: 30.0}
+# The learned families on tiny inputs with a 2-step training budget.
+descriptors:
+  overlap_transformer:
+    params: {width: 90, batch_size: 32, training: {steps: 2, positives: 2, negatives: 2}}
+  logg3d_net:
+    params: {voxel_m: 2.0, batch_size: 32, training: {steps: 2}}
+  minkloc3d_v2:
+    params: {n_points: 128, batch_size: 32, training: {steps: 2, places: 2}}
+# Two values per sweep keep the job count small (the default has five deltas and three horizons).
+sweeps:
+  delta: [0.25, 0.3]
+  horizon: [[5, 7], [5, 11]]

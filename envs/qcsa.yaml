@@ -23,6 +23,7 @@ dependencies:
       - pydantic==2.14.4
       - PyYAML==6.0.4
       - kiss-icp==1.3.0
+      - rosbags==0.11.9
       - pytest==9.2.0
       - hypothesis==6.173.2
       - evo==1.38.1

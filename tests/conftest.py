@@ -1,3 +1,6 @@
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,3 +13,33 @@ ROOT = Path(__file__).resolve().parents[1]
 def default_config() -> dict:
     """The merged default configuration as Snakemake would see it (plain dict)."""
     return yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+
+
+def run_snakemake(workdir, *args, snakefile=ROOT / "Snakefile", timeout=1200):
+    """``snakemake -j2`` in ``workdir`` on config/test.yaml (given last: --configfile takes several values)."""
+    command = [
+        sys.executable, "-m", "snakemake", "-j2",
+        "--snakefile", str(snakefile),
+        "--directory", str(workdir),
+        *args,
+        "--configfile", str(ROOT / "config" / "test.yaml"),
+    ]  # fmt: skip
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def finished_workflow(tmp_path_factory) -> Path:
+    """A working directory in which `snakemake all` on config/test.yaml has completed (run once per session).
+
+    Tests that change it must work on a copy (:func:`copy_workdir`).
+    """
+    workdir = tmp_path_factory.mktemp("workflow")
+    result = run_snakemake(workdir, "all")
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return workdir
+
+
+def copy_workdir(source: Path, destination: Path) -> Path:
+    """A copy of a finished working directory, timestamps and Snakemake metadata included."""
+    shutil.copytree(source, destination, symlinks=True, copy_function=shutil.copy2)
+    return destination

@@ -7,25 +7,24 @@ pairs that Top1 did not already propose, and nothing else.
 """
 
 import re
-import subprocess
-import sys
 
 import pandas as pd
 import pytest
+import yaml
 
 from qcsa.admission.factors import FactorSet
 from qcsa.admission.proposals import read_proposals
 from qcsa.gate import lookup, read_gate_table
-from tests.conftest import ROOT
+from tests.conftest import ROOT, copy_workdir, run_snakemake
 
 pytestmark = pytest.mark.workflow
 
 RESULTS = "results/library_test"
 SEQUENCES = ("t01", "t02")
-DESCRIPTORS = ("scan_context_pp", "lidar_iris", "ndt_map_code", "ring_pp")
+DESCRIPTORS = tuple(yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"])
 TARGETS = [
-    "paper_tables/lib_sparse.tex",
-    "paper_tables/icp_dependence.tex",
+    f"{RESULTS}/paper_tables/lib_sparse.tex",
+    f"{RESULTS}/paper_tables/icp_dependence.tex",
     *(f"{RESULTS}/figures/trajectories/top1/{seq}.png" for seq in SEQUENCES),
 ]
 # The second policy's gate jobs are re-run for one descriptor (the others would behave the same).
@@ -66,14 +65,7 @@ PROPOSAL_POLICIES.append("top2")
 
 
 def snakemake(workdir, snakefile, *args):
-    command = [
-        sys.executable, "-m", "snakemake", "-j2",
-        "--snakefile", str(snakefile),
-        "--directory", str(workdir),
-        *args,
-        "--configfile", str(ROOT / "config" / "test.yaml"),  # last: it takes several values
-    ]  # fmt: skip
-    return subprocess.run(command, capture_output=True, text=True, timeout=900)
+    return run_snakemake(workdir, *args, snakefile=snakefile)
 
 
 def gate_counters(workdir, descriptors) -> dict[tuple[str, str], tuple[int, int, int]]:
@@ -87,11 +79,9 @@ def gate_counters(workdir, descriptors) -> dict[tuple[str, str], tuple[int, int,
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """The workdir with the gate counters and tables after the first run, then after adding the second policy."""
-    workdir = tmp_path_factory.mktemp("backend")
-    first = snakemake(workdir, ROOT / "Snakefile", *TARGETS)
-    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+def runs(finished_workflow, tmp_path_factory):
+    """A copy of the finished test run with its gate counters and tables, then after adding the second policy."""
+    workdir = copy_workdir(finished_workflow, tmp_path_factory.mktemp("backend") / "workdir")
     before = {
         "counters": gate_counters(workdir, DESCRIPTORS),
         "gate": [read_gate_table(workdir / path) for path in GATE_TABLES],
@@ -122,10 +112,10 @@ def test_backend_writes_tables_figures_and_metrics(runs):
     top1 = lib_sparse[lib_sparse["policy"] == "top1"]
     assert (top1["gicp_q"] == 1.0).all() and (top1["ate_mean"] > 0).all()
     icp = pd.read_csv(results / "tables" / "icp_dependence.csv")
-    assert icp[["method", "gate"]].to_numpy().tolist() == [["Top1", "off"], ["Top1", "on"]]
+    assert icp[["method", "gate"]].to_numpy().tolist() == [["Top1", "off"], ["Top1", "on"], ["QCSA", "off"], ["QCSA", "on"]]
     assert (icp["tp"] + icp["fp"] == icp["adm"]).all() and icp["adm"].iloc[0] >= icp["adm"].iloc[1]
     for name in ("lib_sparse", "icp_dependence"):
-        assert r"\toprule" in (workdir / "paper_tables" / f"{name}.tex").read_text()
+        assert r"\toprule" in (results / "paper_tables" / f"{name}.tex").read_text()
     for seq in SEQUENCES:
         assert (results / "figures" / "trajectories" / "top1" / f"{seq}.png").stat().st_size > 10_000
     factors = FactorSet.load(results / "factors" / "top1_gate_off" / "lidar_iris.parquet")

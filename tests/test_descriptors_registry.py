@@ -8,12 +8,14 @@ from qcsa.scores import score_matrix
 from tests.plugin_descriptor import RangeHistogram
 
 PLUGIN = "tests.plugin_descriptor:RangeHistogram"
-BUILTIN_LIST = r"\(lidar_iris, ndt_map_code, ring_pp, scan_context_pp\)"
+BUILTIN_LIST = r"\(lidar_iris, logg3d_net, minkloc3d_v2, ndt_map_code, overlap_transformer, ring_pp, scan_context_pp\)"
 
 
 def test_every_configured_builtin_builds(default_config):
     entries = default_config["descriptors"]
-    assert set(entries) == set(BUILTINS) == {"lidar_iris", "scan_context_pp", "ndt_map_code", "ring_pp"}
+    assert set(entries) == set(BUILTINS) == {
+        "lidar_iris", "scan_context_pp", "ndt_map_code", "ring_pp", "overlap_transformer", "logg3d_net", "minkloc3d_v2"
+    }
     for name, entry in entries.items():
         descriptor = build_descriptor(entry["kind"], entry["params"])
         assert isinstance(descriptor, BUILTINS[name])

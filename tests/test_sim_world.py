@@ -40,6 +40,7 @@ def test_box_counts_and_extent_follow_the_knobs(n_rows, bays):
     assert _count(world, "wall_feature") == cfg.wall_features
     assert _count(world, "landmark") == cfg.n_landmarks
     assert _count(world, "object") >= cfg.n_objects
+    assert _count(world, "ceiling_fixture") == cfg.n_ceiling_fixtures
     slots = 2 * n_rows * sum(bays) * cfg.shelf_levels * cfg.bay_width_m / cfg.book_width_m[1]
     assert 0.5 * slots < _count(world, "book")
     depth = 2 * cfg.shelf_depth_m + cfg.back_panel_m
@@ -94,8 +95,9 @@ def test_free_standing_items_keep_clear_of_every_drive_line():
     )
     free = np.isin(category, ["object", "landmark", "wall_feature"])
     assert _rect_gap(footprints[free], lane_boxes).min() >= cfg.drive_clearance_m - 1e-9
-    # Shelving never touches a drive line either.
-    assert _rect_gap(footprints[~free], lane_boxes).min() > 0.5
+    # Shelving never touches a drive line either (ceiling fixtures hang above everything).
+    shelving = ~free & (category != "ceiling_fixture")
+    assert _rect_gap(footprints[shelving], lane_boxes).min() > 0.5
 
 
 def test_too_many_objects_fail_with_a_message():
@@ -124,3 +126,88 @@ def test_world_mesh_includes_the_room_shell():
     assert len(vertices) == 8 * (len(world.boxes) + 1)
     np.testing.assert_allclose(vertices[-8:].min(axis=0), 0.0)
     np.testing.assert_allclose(vertices[-8:].max(axis=0), world.extent, rtol=1e-6)
+
+
+def _face_levels(world, cfg):
+    """Books grouped per (bay face, level): dict key -> (n, 6) boxes sorted by x."""
+    books = world.boxes[world.category == CATEGORIES.index("book")]
+    bays = np.array(cfg.bays_per_segment)
+    starts = cfg.perimeter_m + np.concatenate([[0], np.cumsum(bays[:-1] * cfg.bay_width_m + cfg.cross_corridor_m)])
+    segment = np.searchsorted(starts, books[:, 0], side="right") - 1
+    bay = np.floor((books[:, 0] - starts[segment]) / cfg.bay_width_m).astype(int)
+    row_depth = 2 * cfg.shelf_depth_m + cfg.back_panel_m
+    across = books[:, [1, 4]].mean(axis=1) - cfg.perimeter_m
+    row = np.floor(across / (row_depth + cfg.aisle_width_m))
+    side = 2 * row + (across - row * (row_depth + cfg.aisle_width_m) > row_depth / 2)  # one id per row face
+    level = np.round(books[:, 2], 3)
+    groups = {}
+    for key in np.unique(np.column_stack([segment, bay, side, level]), axis=0):
+        sel = (segment == key[0]) & (bay == key[1]) & (side == key[2]) & (level == key[3])
+        groups[tuple(key)] = books[sel][np.argsort(books[sel, 0])]
+    return groups
+
+
+def test_books_come_in_runs_of_shared_height_and_depth():
+    base = tiny_simulation().world.model_copy(
+        update={"n_book_templates": 1, "p_book_missing": 0.0, "p_gap_run": 0.0, "p_unit_tall": 0.0,
+                "book_run_length": [4, 4], "book_height_jitter": 0.0}
+    )
+    for level_books in _face_levels(build_library_world(base), base).values():
+        height = level_books[:, 5] - level_books[:, 2]
+        depth = level_books[:, 4] - level_books[:, 1]
+        for run in range(0, len(level_books), 4):
+            np.testing.assert_allclose(height[run:run + 4], height[run], atol=1e-9)
+            np.testing.assert_allclose(depth[run:run + 4], depth[run], atol=1e-9)
+        assert len(np.unique(np.round(height, 9))) == int(np.ceil(len(height) / 4))
+    # With jitter the heights within a run spread, but by no more than twice the jitter of the clear height.
+    jitter = 0.05
+    world = build_library_world(base.model_copy(update={"book_height_jitter": jitter}))
+    clearance = (base.unit_height_m - base.member_thickness_m) / base.shelf_levels - base.member_thickness_m
+    spreads = []
+    for level_books in _face_levels(world, base).values():
+        height = level_books[:, 5] - level_books[:, 2]
+        for run in range(0, len(level_books), 4):
+            spreads.append(np.ptp(height[run:run + 4]))
+    assert 0 < max(spreads) <= 2 * jitter * clearance + 1e-9
+
+
+def test_enough_templates_give_every_bay_face_its_own_books():
+    base = tiny_simulation().world
+    faces = 2 * base.n_rows * sum(base.bays_per_segment)
+    for n_templates, expected in ((faces, faces), (3, 3)):
+        cfg = base.model_copy(update={"n_book_templates": n_templates, "p_book_missing": 0.0, "p_gap_run": 0.0,
+                                      "p_unit_tall": 0.0})
+        groups = _face_levels(build_library_world(cfg), cfg)
+        # The first level of each face, as x offsets within the bay and heights: one signature per template.
+        signatures = set()
+        for key, level_books in groups.items():
+            if key[3] == min(k[3] for k in groups):
+                offsets = np.round(np.mod(level_books[:, 0] - level_books[0, 0], 1.0), 6)
+                signatures.add((len(level_books), tuple(offsets), tuple(np.round(level_books[:, 5], 6))))
+        assert len(signatures) == expected
+
+
+def test_ceiling_fixtures_hang_below_the_ceiling_inside_the_room():
+    cfg = tiny_simulation(world={"n_ceiling_fixtures": 40}).world
+    world = build_library_world(cfg)
+    fixtures = world.boxes[world.category == CATEGORIES.index("ceiling_fixture")]
+    assert len(fixtures) == 40
+    np.testing.assert_allclose(fixtures[:, 5], cfg.ceiling_m)
+    drop = cfg.ceiling_m - fixtures[:, 2]
+    assert (drop >= cfg.ceiling_fixture_drop_m[0] - 1e-9).all() and (drop <= cfg.ceiling_fixture_drop_m[1] + 1e-9).all()
+    assert (fixtures[:, :2] >= 0).all() and (fixtures[:, 3:5] <= world.extent[:2] + 1e-9).all()
+    # Away from the walls a fixture keeps its drawn size: long side and short side within their ranges.
+    inner = (fixtures[:, :2] > 0).all(axis=1) & (fixtures[:, 3:5] < world.extent[:2]).all(axis=1)
+    sides = np.sort(fixtures[inner, 3:5] - fixtures[inner, :2], axis=1)
+    assert (sides[:, 1] >= cfg.ceiling_fixture_length_m[0] - 1e-9).all()
+    assert (sides[:, 1] <= cfg.ceiling_fixture_length_m[1] + 1e-9).all()
+    assert (sides[:, 0] <= cfg.ceiling_fixture_width_m[1] + 1e-9).all()
+    # Fixtures run along both axes.
+    along_x = fixtures[inner, 3] - fixtures[inner, 0] > fixtures[inner, 4] - fixtures[inner, 1]
+    assert along_x.any() and (~along_x).any()
+
+
+def test_fixtures_hanging_into_the_shelving_are_rejected():
+    cfg = tiny_simulation().world
+    with pytest.raises(ValueError, match="ceiling_fixture_drop_m"):
+        cfg.model_validate({**cfg.model_dump(), "ceiling_fixture_drop_m": [0.1, 0.5]})

@@ -1,40 +1,27 @@
 """End to end: the whole DAG on config/test.yaml in a temporary working directory."""
 
-import subprocess
-import sys
-
 import pandas as pd
 import pytest
 
-from tests.conftest import ROOT
+from tests.conftest import run_snakemake
 
 pytestmark = pytest.mark.workflow
 
 
 def snakemake(workdir, *args):
-    command = [
-        sys.executable, "-m", "snakemake", "-j2",
-        "--snakefile", str(ROOT / "Snakefile"),
-        "--directory", str(workdir),
-        *args,
-        "--configfile", str(ROOT / "config" / "test.yaml"),  # last: it takes several values
-    ]  # fmt: skip
-    return subprocess.run(command, capture_output=True, text=True, timeout=900)
+    return run_snakemake(workdir, *args)
 
 
 @pytest.fixture(scope="module")
-def finished_run(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("workflow")
-    result = snakemake(workdir, "all")
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    return workdir
+def finished_run(finished_workflow):
+    return finished_workflow
 
 
 def test_all_produces_the_dataset_table_and_figures(finished_run):
     table = pd.read_csv(finished_run / "results" / "library_test" / "tables" / "dataset.csv")
     assert list(table["seq"][:2]) == ["t01", "t02"]
     assert (table["keyframes"][:2] > 50).all()
-    tex = (finished_run / "paper_tables" / "dataset.tex").read_text()
+    tex = (finished_run / "results" / "library_test" / "paper_tables" / "dataset.tex").read_text()
     assert r"\toprule" in tex and "t01" in tex
     figures = finished_run / "results" / "library_test" / "figures"
     assert (figures / "reference_trajectories.png").stat().st_size > 10_000
@@ -48,11 +35,44 @@ def test_second_run_has_nothing_to_do(finished_run):
     assert "Nothing to be done" in result.stdout + result.stderr
 
 
-def test_typed_override_does_not_rerun_finished_jobs(finished_run):
-    # qcsa.delta is validated and typed, and no job up to the dataset table depends on it.
+def planned_jobs(output):
+    """Rule name -> count from the "Job stats" block of a dry run."""
+    lines = output.split("Job stats:")[1].splitlines()[3:]
+    jobs = {}
+    for line in lines:
+        parts = line.split()
+        if len(parts) != 2 or parts[0] == "total":
+            break
+        jobs[parts[0]] = int(parts[1])
+    return jobs
+
+
+def test_delta_override_reruns_only_admission_and_below(finished_run):
+    # 0.25 is a sweep value: its pairs are already registered, so nothing upstream of admission reruns.
     result = snakemake(finished_run, "-n", "all", "--config", "qcsa={delta: 0.25}")
-    assert result.returncode == 0
-    assert "Nothing to be done" in result.stdout + result.stderr
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    jobs = planned_jobs(result.stdout)
+    assert jobs["qcsa_factors"] > 0 and jobs["pgo"] > 0 and "qcs_sensitivity_table" in jobs
+    upstream = {"simulate_sequence", "extract_descriptors", "score_matrix", "reference_labels", "calibration"}
+    assert not upstream & set(jobs), jobs
+    assert not {"gate", "qcsa_proposals", "top1_proposals"} & set(jobs), jobs
+
+
+def test_qcsa_tables_are_written(finished_run):
+    tables = finished_run / "results" / "library_test" / "tables"
+    lib_sparse = pd.read_csv(tables / "lib_sparse.csv")
+    assert {"qcsa", "top1", "odometry"} <= set(lib_sparse["policy"])
+    aggregate = lib_sparse[(lib_sparse["descriptor"] == "Aggregate") & (lib_sparse["policy"] == "qcsa")].iloc[0]
+    assert 0.0 <= aggregate["gicp_q"] <= 3.0  # at most three representatives per query
+    sensitivity = pd.read_csv(tables / "qcs_sensitivity.csv")
+    assert list(sensitivity["param"]) == ["delta"] * 2 + ["horizon"] * 2  # config/test.yaml's sweeps
+    assert (sensitivity["tp"] + sensitivity["fp"] <= sensitivity["edges"]).all()
+    ablation = pd.read_csv(tables / "qcs_ablation.csv")
+    assert list(ablation["stage"]) == [1, 2, 3, 4]
+    assert (ablation["acc"] == ablation["tp"] + ablation["fp"]).all()
+    for name in ("qcs_sensitivity.tex", "qcs_ablation.tex", "lib_sparse.tex", "icp_dependence.tex"):
+        assert r"\toprule" in (finished_run / "results" / "library_test" / "paper_tables" / name).read_text()
+    assert (finished_run / "results" / "library_test" / "figures" / "delta_sweep.png").is_file()
 
 
 def test_bad_config_fails_before_any_job(tmp_path):

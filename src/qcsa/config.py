@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -36,8 +36,98 @@ class Section(BaseModel):
 # --------------------------------------------------------------------------- data source
 
 
-class SourceConfig(Section):
+class SimulatedSourceConfig(Section):
+    """The embedded library world of ``simulation:``."""
+
     kind: Literal["simulated"]
+
+
+def _path_template(template: str) -> str:
+    """A path with at most the placeholder ``{seq}`` (the sequence name)."""
+    try:
+        template.format(seq="seq")
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ValueError(f"path template {template!r} may only contain the placeholder {{seq}} ({exc})") from None
+    return template
+
+
+PathTemplate = Annotated[str, AfterValidator(_path_template)]
+
+
+class SourceKissIcpConfig(Section):
+    voxel_size_m: PositiveFloat
+    max_range_m: PositiveFloat
+    min_range_m: NonNegativeFloat
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "SourceKissIcpConfig":
+        if self.min_range_m >= self.max_range_m:
+            raise ValueError("min_range_m must be below max_range_m")
+        return self
+
+
+class SourceOdometryConfig(Section):
+    """Odometry of real data: a pose file per sequence, or KISS-ICP on every scan of the stream."""
+
+    kind: Literal["file", "kiss_icp"]
+    file: PathTemplate
+    format: Literal["tum", "kitti"]
+    kiss_icp: SourceKissIcpConfig
+
+    @model_validator(mode="after")
+    def _file(self) -> "SourceOdometryConfig":
+        if self.kind == "file" and not self.file:
+            raise ValueError("odometry kind 'file' needs a file (path template with {seq})")
+        return self
+
+
+class PoseFileConfig(Section):
+    file: Annotated[PathTemplate, Field(min_length=1)]
+    format: Literal["tum", "kitti"]
+
+
+class RealSourceConfig(Section):
+    """Fields every real-data source has; relative paths are resolved against ``root``."""
+
+    root: Annotated[str, Field(min_length=1)]
+    odometry: SourceOdometryConfig
+    interpolation_tolerance_s: PositiveFloat
+    scan_voxel_m: NonNegativeFloat
+
+    def path_templates(self) -> dict[str, str]:
+        """Config key -> path template of every per-sequence file this source reads."""
+        return {"odometry.file": self.odometry.file} if self.odometry.kind == "file" else {}
+
+
+class KittiSourceConfig(RealSourceConfig):
+    kind: Literal["kitti"]
+
+
+class MulranSourceConfig(RealSourceConfig):
+    kind: Literal["mulran"]
+    base_to_lidar: Annotated[list[float], Field(min_length=6, max_length=6)]
+
+
+class HeliprSourceConfig(RealSourceConfig):
+    kind: Literal["helipr"]
+    sensor: Literal["Ouster", "Velodyne", "Avia", "Aeva"]
+
+
+class RosbagSourceConfig(RealSourceConfig):
+    kind: Literal["rosbag"]
+    bag: Annotated[PathTemplate, Field(min_length=1)]
+    topic: Annotated[str, Field(min_length=1)]
+    stamp: Literal["header", "bag"]
+    reference: PoseFileConfig
+
+    def path_templates(self) -> dict[str, str]:
+        return {"bag": self.bag, "reference.file": self.reference.file, **super().path_templates()}
+
+
+SourceConfig = Annotated[
+    SimulatedSourceConfig | KittiSourceConfig | MulranSourceConfig | HeliprSourceConfig | RosbagSourceConfig,
+    Field(discriminator="kind"),
+]
 
 
 class WorldConfig(Section):
@@ -57,6 +147,8 @@ class WorldConfig(Section):
     n_book_templates: PositiveInt
     book_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     book_height_fraction: Annotated[list[Probability], Field(min_length=2, max_length=2)]
+    book_run_length: Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]
+    book_height_jitter: Probability
     book_depth_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     p_book_missing: Probability
     p_gap_run: Probability
@@ -77,13 +169,18 @@ class WorldConfig(Section):
     wall_feature_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     wall_feature_depth_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     wall_feature_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    n_ceiling_fixtures: NonNegativeInt
+    ceiling_fixture_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    ceiling_fixture_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    ceiling_fixture_drop_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
 
     @model_validator(mode="after")
     def _geometry(self) -> "WorldConfig":
         ranges = (
-            "book_width_m", "book_height_fraction", "book_depth_m", "gap_run_m", "object_footprint_m",
+            "book_width_m", "book_height_fraction", "book_run_length", "book_depth_m", "gap_run_m", "object_footprint_m",
             "object_height_m", "landmark_footprint_m", "landmark_height_m", "top_item_size_m",
             "wall_feature_length_m", "wall_feature_depth_m", "wall_feature_height_m",
+            "ceiling_fixture_length_m", "ceiling_fixture_width_m", "ceiling_fixture_drop_m",
         )
         for name in ranges:
             low, high = getattr(self, name)
@@ -94,6 +191,10 @@ class WorldConfig(Section):
         tallest = self.unit_height_m + self.unit_height_jitter_m + self.top_item_size_m[1]
         if tallest >= self.ceiling_m:
             raise ValueError("unit_height_m + unit_height_jitter_m + top item height must stay below ceiling_m")
+        if tallest + self.ceiling_fixture_drop_m[1] > self.ceiling_m:
+            raise ValueError(
+                "ceiling_fixture_drop_m[1] must leave the tallest unit plus top item below the fixtures (ceiling_m)"
+            )
         if max(self.landmark_height_m[1], self.object_height_m[1], self.wall_feature_height_m[1]) >= self.ceiling_m:
             raise ValueError("landmark, object and wall-feature heights must stay below ceiling_m")
         if self.book_depth_m[0] + self.book_setback_m > self.shelf_depth_m:
@@ -140,6 +241,15 @@ class RouteConfig(Section):
     lateral_offset_correlation_m: PositiveFloat
     aisle_preference: Probability
     revisit_preference: Probability
+    loop_preference: Probability
+    loop_laps: PositiveInt
+    loop_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+
+    @model_validator(mode="after")
+    def _loop_length(self) -> "RouteConfig":
+        if self.loop_length_m[0] > self.loop_length_m[1]:
+            raise ValueError("loop_length_m must be [low, high] with low <= high")
+        return self
 
 
 class DriftOdometryConfig(Section):
@@ -237,6 +347,9 @@ class QcsaConfig(Section):
     llr_clip: Annotated[list[float], Field(min_length=2, max_length=2)]
     representatives: Annotated[list[Literal["first", "middle", "last"]], Field(min_length=1)]
     suppression_frames: NonNegativeInt
+    kde_grid_points: Annotated[int, Field(ge=16)]
+    kde_min_samples: Annotated[int, Field(ge=2)]
+    kde_min_bandwidth_fraction: Annotated[float, Field(gt=0, lt=1)]
 
     @model_validator(mode="after")
     def _bounds(self) -> "QcsaConfig":
@@ -251,6 +364,14 @@ class LlrTestConfig(Section):
     accept_llr: float
     reject_llr: float
     pair_quantile_gamma: Annotated[float, Field(gt=0, lt=1)]
+    generic_null_max_samples: PositiveInt
+    seed: NonNegativeInt
+
+    @model_validator(mode="after")
+    def _boundaries(self) -> "LlrTestConfig":
+        if not self.reject_llr < 0 < self.accept_llr:
+            raise ValueError("llr_tests needs reject_llr < 0 < accept_llr")
+        return self
 
 
 class GateConfig(Section):
@@ -269,10 +390,17 @@ class PgoConfig(Section):
 
 
 class SeqSlamConfig(Section):
-    sequence_length: PositiveInt
-    contrast_window: PositiveInt
+    sequence_length: Annotated[int, Field(ge=2)]
+    contrast_window: Annotated[int, Field(ge=2)]
     v_min: PositiveFloat
     v_max: PositiveFloat
+    uniqueness_window: NonNegativeInt
+
+    @model_validator(mode="after")
+    def _velocities(self) -> "SeqSlamConfig":
+        if self.v_min > self.v_max:
+            raise ValueError("v_min must be at most v_max")
+        return self
 
 
 class SweepsConfig(Section):
@@ -308,6 +436,17 @@ class PipelineConfig(Section):
             raise ValueError(
                 f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of descriptors: {sorted(self.descriptors)}"
             )
+        untrained = [
+            name
+            for name, entry in self.descriptors.items()
+            if getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False)
+            and entry.params["weights"] is None
+        ]
+        if untrained and not self.training_sequences:
+            raise ValueError(
+                f"descriptors {untrained} have weights: null, so the pipeline trains them on training_sequences, "
+                "which is empty: list training sequences or give each a checkpoint file in params.weights"
+            )
         names = self.sequences + self.training_sequences
         if len(set(names)) != len(names):
             raise ValueError("sequences and training_sequences must be unique and disjoint")
@@ -317,6 +456,12 @@ class PipelineConfig(Section):
                 raise ValueError(
                     f"simulated sequences {missing} have no entry in simulation.routes "
                     "(expected simulation.routes.<name>: {seed: <int>, length_m: <float>})"
+                )
+        else:
+            shared = [key for key, template in self.source.path_templates().items() if "{seq}" not in template]
+            if shared and len(names) > 1:
+                raise ValueError(
+                    f"source.{shared[0]} has no {{seq}} placeholder, so every sequence would read the same file"
                 )
         return self
 

@@ -38,8 +38,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import importlib
+
 import numpy as np
-import open3d as o3d
 import pandas as pd
 import small_gicp
 from scipy.spatial import cKDTree
@@ -85,6 +86,11 @@ class Registration:
     runtime_ms: float
 
 
+
+def _open3d():
+    """The open3d module, imported on first use (it takes ~1 s; the factor and table jobs never need it)."""
+    return importlib.import_module("open3d")
+
 def prepare_scan(points: np.ndarray, config: GateConfig, num_threads: int = 1) -> PreparedScan:
     """Voxelise a (n, 3) sensor-frame scan at ``config.voxel_m`` and build what the backend needs."""
     points = np.asarray(points)
@@ -104,6 +110,7 @@ def prepare_scan(points: np.ndarray, config: GateConfig, num_threads: int = 1) -
         )
         voxelised, native, needed = cloud.points()[:, :3].copy(), (cloud, kdtree), SMALL_GICP_NEIGHBOURS
     else:
+        o3d = _open3d()
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
         cloud = cloud.voxel_down_sample(config.voxel_m)
         voxelised, native, needed = np.asarray(cloud.points).copy(), cloud, OPEN3D_NEIGHBOURS
@@ -113,7 +120,7 @@ def prepare_scan(points: np.ndarray, config: GateConfig, num_threads: int = 1) -
             f"{config.backend} G-ICP estimates covariances from {needed} neighbours and needs that many"
         )
     if config.backend == "open3d":
-        cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(OPEN3D_NEIGHBOURS))
+        cloud.estimate_normals(_open3d().geometry.KDTreeSearchParamKNN(OPEN3D_NEIGHBOURS))
     return PreparedScan(voxelised, cKDTree(voxelised), native, config.backend)
 
 
@@ -171,6 +178,7 @@ def register(
         )
         transform = np.array(result.T_target_source, dtype=np.float64)
     else:
+        o3d = _open3d()
         result = o3d.pipelines.registration.registration_generalized_icp(
             database.native,
             query.native,

@@ -1,30 +1,93 @@
 # Sequences in the standard format.
+# Simulated: ray-cast from the embedded world. Real data (source.kind kitti, mulran, helipr, rosbag):
+# odometry from the configured pose file or KISS-ICP on every scan, then keyframes and scans imported.
+
+from qcsa.io.sources import minimum_keyframes, parse_source, source_path, stream_settings
+
+SOURCE = config["source"]
 
 
-rule simulate_sequence:
-    """Ray-cast one sequence of the embedded library world."""
-    output:
-        keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
-        scans=directory(f"{RESULTS}/sequences/{{seq}}/scans"),
-    params:
-        world=config["simulation"]["world"],
-        world_seed=lambda wc: (
-            config["simulation"]["world"]["seed"]
-            if wc.seq in SEQUENCES
-            else config["simulation"]["training_world_seed"]
-        ),
-        lidar=config["simulation"]["lidar"],
-        route=config["simulation"]["route"],
-        route_spec=lambda wc: config["simulation"]["routes"][wc.seq],
-        odometry=config["simulation"]["odometry"],
-        keyframes=config["keyframes"],
-        code=code("simulate_sequence.py"),
-    log:
-        f"{LOGS}/simulate_sequence/{{seq}}.log",
-    benchmark:
-        f"{BENCHMARKS}/simulate_sequence/{{seq}}.tsv"
-    message:
-        "--- Simulating sequence {wildcards.seq}."
-    script:
-        "../scripts/simulate_sequence.py"
+def odometry_file(wildcards):
+    """The odometry trajectory of a real-data sequence: the configured pose file or KISS-ICP's output."""
+    if SOURCE["odometry"]["kind"] == "kiss_icp":
+        return f"{RESULTS}/odometry/{wildcards.seq}.tum"
+    return str(source_path(parse_source(SOURCE), SOURCE["odometry"]["file"], wildcards.seq))
 
+
+def min_keyframes(wildcards):
+    """Keyframes an evaluation sequence needs for one full segment beyond the exclusion (training: one)."""
+    if wildcards.seq not in SEQUENCES:
+        return 1
+    return minimum_keyframes(config["retrieval"]["exclusion_frames"], config["qcsa"]["horizon"][1])
+
+
+if SOURCE["kind"] == "simulated":
+
+    rule simulate_sequence:
+        """Ray-cast one sequence of the embedded library world."""
+        output:
+            keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
+            scans=directory(f"{RESULTS}/sequences/{{seq}}/scans"),
+        params:
+            world=config["simulation"]["world"],
+            world_seed=lambda wc: (
+                config["simulation"]["world"]["seed"]
+                if wc.seq in SEQUENCES
+                else config["simulation"]["training_world_seed"]
+            ),
+            lidar=config["simulation"]["lidar"],
+            route=config["simulation"]["route"],
+            route_spec=lambda wc: config["simulation"]["routes"][wc.seq],
+            odometry=config["simulation"]["odometry"],
+            keyframes=config["keyframes"],
+            code=code("simulate_sequence.py"),
+        log:
+            f"{LOGS}/simulate_sequence/{{seq}}.log",
+        benchmark:
+            f"{BENCHMARKS}/simulate_sequence/{{seq}}.tsv"
+        message:
+            "--- Simulating sequence {wildcards.seq}."
+        script:
+            "../scripts/simulate_sequence.py"
+
+else:
+
+    rule kiss_icp_odometry:
+        """KISS-ICP odometry of every scan of one real-data sequence (before keyframe selection)."""
+        output:
+            f"{RESULTS}/odometry/{{seq}}.tum",
+        params:
+            # What the result depends on (the script reads the whole source section from the config).
+            stream=stream_settings(SOURCE),
+            code=code("kiss_icp_odometry.py"),
+        threads: 2
+        log:
+            f"{LOGS}/kiss_icp_odometry/{{seq}}.log",
+        benchmark:
+            f"{BENCHMARKS}/kiss_icp_odometry/{{seq}}.tsv"
+        message:
+            "--- Running KISS-ICP on every scan of {wildcards.seq}."
+        script:
+            "../scripts/kiss_icp_odometry.py"
+
+    rule import_sequence:
+        """Keyframes and their scans of one real-data sequence, with reference and odometry poses."""
+        input:
+            odometry=odometry_file,
+        output:
+            keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
+            scans=directory(f"{RESULTS}/sequences/{{seq}}/scans"),
+        params:
+            source=SOURCE,
+            odometry_format=lambda wc: "tum" if SOURCE["odometry"]["kind"] == "kiss_icp" else SOURCE["odometry"]["format"],
+            keyframes=config["keyframes"],
+            min_keyframes=min_keyframes,
+            code=code("import_sequence.py"),
+        log:
+            f"{LOGS}/import_sequence/{{seq}}.log",
+        benchmark:
+            f"{BENCHMARKS}/import_sequence/{{seq}}.tsv"
+        message:
+            "--- Importing sequence {wildcards.seq} from {params.source[kind]}."
+        script:
+            "../scripts/import_sequence.py"

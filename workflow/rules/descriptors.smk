@@ -1,5 +1,7 @@
 # Global descriptors and score matrices (DESIGN.md §4), the retrieval table and score distributions.
 
+from qcsa.descriptors.registry import resolve_kind
+
 DESCRIPTORS = list(config["descriptors"])
 SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
 
@@ -8,9 +10,52 @@ wildcard_constraints:
     descriptor="|".join(DESCRIPTORS),
 
 
-rule extract_descriptors:
-    """One descriptor per keyframe scan of one sequence, and the extraction time per scan."""
+def is_learned(descriptor):
+    """Whether a configured family is a network with weights (qcsa.descriptors.learned)."""
+    return getattr(resolve_kind(config["descriptors"][descriptor]["kind"]), "learned", False)
+
+
+def descriptor_threads(wildcards):
+    """A learned family's configured torch threads; 1 for the others (Snakemake caps it at --cores)."""
+    return config["descriptors"][wildcards.descriptor]["params"]["threads"] if is_learned(wildcards.descriptor) else 1
+
+
+def descriptor_weights(wildcards):
+    """{weights: checkpoint} of a learned family (the configured file, or the trained one if null); {} otherwise."""
+    if not is_learned(wildcards.descriptor):
+        return {}
+    weights = config["descriptors"][wildcards.descriptor]["params"]["weights"]
+    return {"weights": weights if weights is not None else f"{RESULTS}/models/{wildcards.descriptor}.pt"}
+
+
+rule train_descriptor:
+    """Train a learned family with weights: null on the training sequences (never the evaluation ones)."""
     input:
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=TRAINING_SEQUENCES),
+        scans=expand(f"{RESULTS}/sequences/{{seq}}/scans", seq=TRAINING_SEQUENCES),
+    output:
+        model=f"{RESULTS}/models/{{descriptor}}.pt",
+        losses=f"{RESULTS}/models/{{descriptor}}.training.json",
+        figure=f"{RESULTS}/figures/training/{{descriptor}}.png",
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        sequences=TRAINING_SEQUENCES,
+        code=code("train_descriptor.py"),
+    threads: descriptor_threads
+    log:
+        f"{LOGS}/train_descriptor/{{descriptor}}.log",
+    benchmark:
+        f"{BENCHMARKS}/train_descriptor/{{descriptor}}.tsv"
+    message:
+        "--- Training {wildcards.descriptor} on {params.sequences}."
+    script:
+        "../scripts/train_descriptor.py"
+
+
+rule extract_descriptors:
+    """One descriptor per keyframe scan of one sequence, the extraction time per scan and the weights used."""
+    input:
+        unpack(descriptor_weights),
         keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
         scans=f"{RESULTS}/sequences/{{seq}}/scans",
     output:
@@ -19,6 +64,7 @@ rule extract_descriptors:
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         code=code("extract_descriptors.py"),
+    threads: descriptor_threads
     log:
         f"{LOGS}/extract_descriptors/{{descriptor}}/{{seq}}.log",
     benchmark:

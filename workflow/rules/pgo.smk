@@ -2,34 +2,38 @@
 # Needs admission.smk (TOP1_FACTOR_POLICIES).
 
 # Policy blocks of Table I, in column order (qcsa.report.lib_sparse.POLICY_BLOCKS names each one).
-LIB_SPARSE_POLICIES = ["top1"]
+LIB_SPARSE_POLICIES = ["qcsa", "top1"]
 # Rows of Table II, in row order (qcsa.report.icp_dependence.AUDIT_ROWS names each one).
-ICP_DEPENDENCE_POLICIES = ["top1_gate_off", "top1"]
+ICP_DEPENDENCE_POLICIES = ["top1_gate_off", "top1", "qcsa_gate_off", "qcsa"]
 
 
 rule pgo:
-    """Pose graphs of one (policy, descriptor) on every evaluation sequence, and their metrics."""
+    """Pose graphs of one policy for every descriptor on every evaluation sequence, and their metrics.
+
+    One job per policy, not per (policy, descriptor): a graph takes milliseconds, the job's start-up seconds.
+    """
     input:
-        factors=f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
-        # Sequence order is params.sequences for both lists.
+        # Descriptor order is params.descriptors; sequence order params.sequences.
+        factors=expand(f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True),
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
-        trajectories=f"{RESULTS}/pgo/{{policy}}/{{descriptor}}.parquet",
-        metrics=f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json",
+        trajectories=expand(f"{RESULTS}/pgo/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True),
+        metrics=expand(f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json", descriptor=DESCRIPTORS, allow_missing=True),
     wildcard_constraints:
-        policy="[A-Za-z0-9][A-Za-z0-9_-]*",
+        policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
     params:
         sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
         pgo=config["pgo"],
         labels=config["labels"],
         code=code("pgo.py"),
     log:
-        f"{LOGS}/pgo/{{policy}}/{{descriptor}}.log",
+        f"{LOGS}/pgo/{{policy}}.log",
     benchmark:
-        f"{BENCHMARKS}/pgo/{{policy}}/{{descriptor}}.tsv"
+        f"{BENCHMARKS}/pgo/{{policy}}.tsv"
     message:
-        "--- Optimising the {wildcards.policy} pose graphs of {wildcards.descriptor}."
+        "--- Optimising the {wildcards.policy} pose graphs."
     script:
         "../scripts/pgo.py"
 
@@ -119,7 +123,7 @@ rule trajectory_figures:
     output:
         expand(f"{RESULTS}/figures/trajectories/{{policy}}/{{seq}}.png", seq=SEQUENCES, allow_missing=True),
     wildcard_constraints:
-        policy="[A-Za-z0-9][A-Za-z0-9_-]*",
+        policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,

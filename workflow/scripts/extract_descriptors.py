@@ -1,4 +1,9 @@
-"""Descriptors of every keyframe scan of one sequence, and the extraction time per scan."""
+"""Descriptors of every keyframe scan of one sequence, the extraction time per scan and the weights used.
+
+The timing JSON has ``weights``: for a learned family where its network's
+weights came from ("released <file> (sha256 ...)" or "trained on <sequences>
+..."), with the checkpoint's full ``weights_sha256``; null for the others.
+"""
 
 import json
 from pathlib import Path
@@ -7,6 +12,7 @@ import numpy as np
 from script_logging import log_to_rule_log
 from tqdm import tqdm
 
+from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io import load_sequence
 
@@ -15,8 +21,21 @@ entry = snakemake.params.entry
 descriptor = build_descriptor(entry["kind"], entry["params"])
 sequence = load_sequence(Path(snakemake.input.keyframes).parent)
 scans = (sequence.scans.load(k) for k in tqdm(range(len(sequence)), desc=snakemake.wildcards.descriptor))
-descriptors, seconds = descriptor.compute_all(scans)
-timing = {"scans": len(sequence), "extract_s": seconds, "extract_ms_per_scan": 1000.0 * seconds / len(sequence)}
+origin = None
+if isinstance(descriptor, LearnedDescriptor):
+    origin = descriptor.load_weights(snakemake.input.weights)
+    log.info("weights: %s", origin.text)
+    descriptors, seconds = descriptor.extract(scans, snakemake.threads)
+else:
+    descriptors, seconds = descriptor.compute_all(scans)
+timing = {
+    "scans": len(sequence),
+    "extract_s": seconds,
+    "extract_ms_per_scan": 1000.0 * seconds / len(sequence),
+    "threads": snakemake.threads,
+    "weights": origin.text if origin else None,
+    "weights_sha256": origin.sha256 if origin else None,
+}
 log.info("%s: %s descriptors %s, %s", sequence.name, descriptors.dtype, descriptors.shape, timing)
 np.save(snakemake.output.descriptors, descriptors)
 Path(snakemake.output.timing).write_text(json.dumps(timing, indent=2) + "\n")

@@ -20,6 +20,7 @@ from typing import Any
 from pydantic import ConfigDict, ValidationError, create_model
 
 from qcsa.descriptors.base import Descriptor
+from qcsa.descriptors.learned.descriptor import LoGG3DNetDescriptor, MinkLoc3Dv2Descriptor, OverlapTransformer
 from qcsa.descriptors.lidar_iris import LidarIris
 from qcsa.descriptors.ndt_map_code import NdtMapCode
 from qcsa.descriptors.ring_pp import RingPP
@@ -27,7 +28,10 @@ from qcsa.descriptors.scan_context_pp import ScanContextPP
 
 BUILTINS: dict[str, type[Descriptor]] = {
     "lidar_iris": LidarIris,
+    "logg3d_net": LoGG3DNetDescriptor,
+    "minkloc3d_v2": MinkLoc3Dv2Descriptor,
     "ndt_map_code": NdtMapCode,
+    "overlap_transformer": OverlapTransformer,
     "ring_pp": RingPP,
     "scan_context_pp": ScanContextPP,
 }

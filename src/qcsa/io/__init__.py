@@ -1,4 +1,4 @@
-"""The standard sequence format, its readers and motion-based keyframe selection."""
+"""The standard sequence format, its readers (simulated and real data) and motion-based keyframe selection."""
 
 from qcsa.io.keyframes import select_keyframes
 from qcsa.io.scans import (
@@ -22,26 +22,44 @@ from qcsa.io.sequence import (
     write_keyframes,
 )
 from qcsa.io.reader import Frame, SequenceReader, import_sequence
+from qcsa.io.trajectory import Trajectory, poses_at_scans, read_kitti_poses, read_trajectory, read_tum, write_tum
+from qcsa.io.stream import StampedScanReader, kiss_icp_trajectory
+from qcsa.io.kitti import KittiReader
+from qcsa.io.mulran import MulranReader
+from qcsa.io.helipr import HeliprReader
+from qcsa.io.rosbag import RosbagReader
 
 __all__ = [
-    "KEYFRAME_COLUMNS",
     "Frame",
+    "HeliprReader",
+    "KEYFRAME_COLUMNS",
+    "KittiReader",
+    "MulranReader",
     "PointCloudScans",
     "PointCloudWriter",
     "RangeImageScans",
     "RangeImageWriter",
+    "RosbagReader",
     "ScanStore",
-    "beam_directions",
     "Sequence",
     "SequenceFormatError",
     "SequenceReader",
+    "StampedScanReader",
+    "Trajectory",
+    "beam_directions",
     "import_sequence",
     "keyframe_table",
+    "kiss_icp_trajectory",
     "load_sequence",
     "open_scans",
     "planar_poses",
     "points_from_range_image",
+    "poses_at_scans",
     "read_keyframes",
+    "read_kitti_poses",
+    "read_trajectory",
+    "read_tum",
     "select_keyframes",
     "write_keyframes",
+    "write_tum",
 ]

@@ -43,6 +43,8 @@ class AuditRow:
 AUDIT_ROWS = {
     "top1_gate_off": AuditRow("Top1", "off", "top1_gate_off"),
     "top1": AuditRow("Top1", "on", "top1"),
+    "qcsa_gate_off": AuditRow("QCSA", "off", "qcsa_gate_off"),
+    "qcsa": AuditRow("QCSA", "on", "qcsa"),
 }
 
 

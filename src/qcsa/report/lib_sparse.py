@@ -70,6 +70,7 @@ class PolicyBlock:
 
 #: Table I blocks of the known policies; the paper shows G-ICP/q only for QCSA (Top1 is 1 per query).
 POLICY_BLOCKS = {
+    "qcsa": PolicyBlock("qcsa", "QCSA", (EDGES, PRECISION, RECALL, FA_1K, GICP_Q, ATE, WRONG_MEAS)),
     "top1": PolicyBlock("top1", "Top1+G-ICP", (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS)),
 }
 
@@ -98,6 +99,18 @@ def _row(
     }
 
 
+def policy_rows(policy: str, entries: list[tuple[str, dict]]) -> list[dict]:
+    """One row per (descriptor, metrics file contents) of a policy, then its aggregate row (last)."""
+    pooled = [(d, *pooled_counts(m), m["pooled"]) for d, m in entries]
+    rows = [_row(d, policy, counts, check, s["ate_mean_m"], s["ate_max_m"]) for d, counts, check, s in pooled]
+    total_counts, total_check = pooled[0][1], pooled[0][2]
+    for _, counts, check, _ in pooled[1:]:
+        total_counts, total_check = total_counts + counts, total_check + check
+    ate_mean = float(np.mean([summary["ate_mean_m"] for *_, summary in pooled]))
+    ate_max = float(np.max([summary["ate_max_m"] for *_, summary in pooled]))
+    return [*rows, _row(AGGREGATE, policy, total_counts, total_check, ate_mean, ate_max)]
+
+
 def lib_sparse_rows(metrics: dict[tuple[str, str], dict], odometry: dict) -> pd.DataFrame:
     """Tidy rows from metrics file contents keyed by (policy, descriptor) and the odometry metrics.
 
@@ -105,18 +118,8 @@ def lib_sparse_rows(metrics: dict[tuple[str, str], dict], odometry: dict) -> pd.
     the odometry row is last (descriptor ``Aggregate``, counts NaN).
     """
     rows = []
-    policies = list(dict.fromkeys(policy for policy, _ in metrics))
-    for policy in policies:
-        entries = [(d, m) for (p, d), m in metrics.items() if p == policy]
-        pooled = [(d, *pooled_counts(m), m["pooled"]) for d, m in entries]
-        for descriptor, counts, check, summary in pooled:
-            rows.append(_row(descriptor, policy, counts, check, summary["ate_mean_m"], summary["ate_max_m"]))
-        total_counts, total_check = pooled[0][1], pooled[0][2]
-        for _, counts, check, _ in pooled[1:]:
-            total_counts, total_check = total_counts + counts, total_check + check
-        ate_mean = float(np.mean([summary["ate_mean_m"] for *_, summary in pooled]))
-        ate_max = float(np.max([summary["ate_max_m"] for *_, summary in pooled]))
-        rows.append(_row(AGGREGATE, policy, total_counts, total_check, ate_mean, ate_max))
+    for policy in dict.fromkeys(policy for policy, _ in metrics):
+        rows += policy_rows(policy, [(d, m) for (p, d), m in metrics.items() if p == policy])
     odometry_row = dict.fromkeys(LIB_SPARSE_CSV_COLUMNS, np.nan)
     odometry_row |= {
         "descriptor": AGGREGATE,

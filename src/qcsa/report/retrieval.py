@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from qcsa.labels import ReferenceLabels, likelihood_sample_masks  # noqa: E402
+from qcsa.calibration import likelihood_samples  # noqa: E402
+from qcsa.labels import ReferenceLabels  # noqa: E402
 from qcsa.report.tables import Column  # noqa: E402
 from qcsa.scores import ScoreFile, retrieval_quality  # noqa: E402
 
@@ -92,23 +93,10 @@ def score_samples(score_file: ScoreFile, labels: ReferenceLabels, min_cluster_ga
     ``reference_loops``: the full-matrix score of every keyframe-level reference
     loop pair in the valid past.
     """
-    if labels.n_keyframes != len(score_file.scores):
-        raise ValueError(
-            f"{score_file.descriptor}/{score_file.query_seq}: labels for {labels.n_keyframes} keyframes, "
-            f"scores for {len(score_file.scores)}"
-        )
-    db_idx = score_file.topm_idx
-    query_idx = np.broadcast_to(np.arange(len(db_idx))[:, None], db_idx.shape)
-    positive, hard_negative = likelihood_sample_masks(
-        labels, query_idx, db_idx, db_idx >= 0, min_cluster_gap=min_cluster_gap
-    )
+    positive, hard_negative = likelihood_samples(score_file, labels, min_cluster_gap)
     q, t = labels.loop_pairs.T
     loops = score_file.scores[q, t]
-    return {
-        "positive": score_file.topm_score[positive],
-        "hard_negative": score_file.topm_score[hard_negative],
-        "reference_loops": loops[np.isfinite(loops)],
-    }
+    return {"positive": positive, "hard_negative": hard_negative, "reference_loops": loops[np.isfinite(loops)]}
 
 
 def plot_score_distributions(descriptor: str, samples: list[dict[str, np.ndarray]], path: str | Path) -> None:

@@ -4,7 +4,12 @@ A route is drawn in four steps, from three generators spawned from
 ``SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,))`` (walk, offset, speed):
 
 1. **Walk.** Start at a random node and move edge by edge without U-turns.
-   While wandering, each junction offers, with probability
+   While wandering, each junction first offers, with probability
+   ``loop_preference``, to drive ``loop_laps`` laps around a block of
+   shelving: a lane rectangle with the junction as a corner, of lap length in
+   ``loop_length_m``, drawn uniformly among those not starting with a U-turn
+   (see :func:`block_loops`), each lap in the same direction, as a mapping
+   robot closing loops does. Otherwise it offers, with probability
    ``revisit_preference``, to head back to an earlier-visited junction (drawn
    with probability proportional to its lane distance); the robot then follows
    a shortest lane path there (no U-turn at its start; among equally short paths
@@ -69,6 +74,45 @@ def sensor_poses(planar: np.ndarray, mount_height_m: float) -> np.ndarray:
     return np.hstack([planar[:, :2], z, yaw_to_quaternion(planar[:, 2])])
 
 
+def block_loops(graph: DriveGraph, node: int, length_m: list[float]) -> list[list[int]]:
+    """Every rectangular lap around a block of shelving that starts and ends at ``node``.
+
+    The lane graph is a full grid; a lap runs along the lanes around the
+    rectangle spanned by ``node`` and another grid node, clockwise or
+    counter-clockwise, and its length (metres) lies in ``length_m`` [min, max].
+    Each lap is the node list after ``node``, ending with ``node`` itself.
+    """
+    xs, ys = np.unique(graph.nodes[:, 0]), np.unique(graph.nodes[:, 1])
+    cell = {(int(i), int(j)): n for n, (i, j) in enumerate(
+        zip(np.searchsorted(xs, graph.nodes[:, 0]), np.searchsorted(ys, graph.nodes[:, 1])))}
+    i0, j0 = int(np.searchsorted(xs, graph.nodes[node, 0])), int(np.searchsorted(ys, graph.nodes[node, 1]))
+
+    def line(a: tuple[int, int], b: tuple[int, int]) -> list[tuple[int, int]]:
+        """Grid cells after a up to b along one axis."""
+        (ia, ja), (ib, jb) = a, b
+        if ia != ib:
+            step = 1 if ib > ia else -1
+            return [(i, ja) for i in range(ia + step, ib + step, step)]
+        step = 1 if jb > ja else -1
+        return [(ia, j) for j in range(ja + step, jb + step, step)]
+
+    laps = []
+    for i1 in range(len(xs)):
+        for j1 in range(len(ys)):
+            if i1 == i0 or j1 == j0:
+                continue
+            length = 2 * (abs(xs[i1] - xs[i0]) + abs(ys[j1] - ys[j0]))
+            if not length_m[0] <= length <= length_m[1]:
+                continue
+            for corners in (((i1, j0), (i1, j1), (i0, j1)), ((i0, j1), (i1, j1), (i1, j0))):
+                path, at = [], (i0, j0)
+                for corner in (*corners, (i0, j0)):
+                    path += line(at, corner)
+                    at = corner
+                laps.append([cell[c] for c in path])
+    return laps
+
+
 def walk(graph: DriveGraph, cfg: RouteConfig, rng: np.random.Generator) -> Iterator[int]:
     """Endless node sequence of the random walk described in the module docstring."""
     lengths = np.linalg.norm(graph.nodes[graph.edges[:, 0]] - graph.nodes[graph.edges[:, 1]], axis=1)
@@ -77,16 +121,29 @@ def walk(graph: DriveGraph, cfg: RouteConfig, rng: np.random.Generator) -> Itera
         shape=(len(graph.nodes), len(graph.nodes)),
     )
     neighbours: list[list[tuple[int, int]]] = [[] for _ in range(len(graph.nodes))]
+    edge_of: dict[tuple[int, int], int] = {}
     for e, (a, b) in enumerate(graph.edges):
         neighbours[a].append((int(b), e))
         neighbours[b].append((int(a), e))
+        edge_of[int(a), int(b)] = edge_of[int(b), int(a)] = e
     visited: list[int] = []
     driven = np.zeros(len(graph.edges), dtype=bool)
     to_target: np.ndarray | None = None  # lane distance of every node to the current homing target
+    planned: list[int] = []  # nodes still to drive on the current block loop
     node, previous = int(rng.integers(len(graph.nodes))), -1
     while True:
         yield node
         visited.append(node)
+        # No draw when laps are off, so such a walk keeps the random stream of the plain homing walk.
+        if not planned and to_target is None and cfg.loop_preference > 0 and rng.random() < cfg.loop_preference:
+            laps = [lap for lap in block_loops(graph, node, cfg.loop_length_m) if lap[0] != previous]
+            if laps:
+                planned = laps[int(rng.integers(len(laps)))] * cfg.loop_laps
+        if planned:
+            nxt = planned.pop(0)
+            driven[edge_of[node, nxt]] = True
+            previous, node = node, nxt
+            continue
         arrived = to_target is not None and to_target[node] == 0
         if arrived:
             to_target = None

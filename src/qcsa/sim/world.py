@@ -13,7 +13,8 @@ corridor runs between the row ends and the walls::
     +--> x
 
 A row is two shelf sides of ``shelf_depth_m`` back to back with a back panel
-between them. The robot drives on the lane lines of the drive graph: aisle
+between them; books fill the bays in runs, and fixtures hang from the ceiling
+at irregular positions (above every shelf, so the drive lines stay free). The robot drives on the lane lines of the drive graph: aisle
 centres and corridor centres; graph nodes are their intersections.
 """
 
@@ -27,7 +28,9 @@ import numpy as np
 from qcsa.config import WorldConfig
 
 #: Names of the box categories; ``LibraryWorld.category`` indexes this tuple.
-CATEGORIES = ("upright", "board", "back_panel", "book", "top_item", "object", "landmark", "wall_feature")
+CATEGORIES = (
+    "upright", "board", "back_panel", "book", "top_item", "object", "landmark", "wall_feature", "ceiling_fixture"
+)
 _CATEGORY = {name: i for i, name in enumerate(CATEGORIES)}
 
 # Corner c of a box takes hi/lo per axis from bits (x: bit 0, y: bit 1, z: bit 2).
@@ -162,6 +165,7 @@ def build_library_world(cfg: WorldConfig) -> LibraryWorld:
         _shelving(cfg, layout, heights),
         _books(cfg, layout, heights, rng),
         _top_items(cfg, layout, heights, rng),
+        _ceiling_fixtures(cfg, layout, rng),
     ]
     occupied = layout.unit_footprints(cfg.bay_width_m)
     lanes = graph.segments()
@@ -251,19 +255,34 @@ def _books(
     """Books on every level of every bay face, copied from random templates with dropout, gaps and setback.
 
     A template fills one bay face (all levels) left to right with books of random
-    width, height fraction and depth. Each bay face takes a random template;
-    each of its books is then missing with ``p_book_missing``, each level has an
-    empty run with ``p_gap_run``, and each spine is recessed by U(0, book_setback_m).
+    width. Consecutive books form runs (a series or a subject section) of
+    ``book_run_length`` books that share a depth, a recess behind the shelf
+    front of U(0, book_setback_m) and a height fraction, each book's height
+    varying by U(-book_height_jitter, +book_height_jitter) around it (clipped
+    to ``book_height_fraction``). Bay faces take the templates in a random
+    order, each template equally often, so ``n_book_templates`` >= the number
+    of bay faces gives every face its own books. Each book is then missing
+    with ``p_book_missing`` and each level has an empty run with ``p_gap_run``.
     """
     t, w, levels = cfg.member_thickness_m, cfg.bay_width_m, cfg.shelf_levels
     interior = w - t
     slots = int(np.ceil(interior / cfg.book_width_m[0]))
     n_templates = cfg.n_book_templates
-    tpl_width = rng.uniform(*cfg.book_width_m, size=(n_templates, levels, slots))
+    shape_tpl = (n_templates, levels, slots)
+    tpl_width = rng.uniform(*cfg.book_width_m, size=shape_tpl)
     tpl_end = np.cumsum(tpl_width, axis=2)
     tpl_valid = tpl_end <= interior
-    tpl_height = rng.uniform(*cfg.book_height_fraction, size=(n_templates, levels, slots))
-    tpl_depth = rng.uniform(*cfg.book_depth_m, size=(n_templates, levels, slots))
+    run_low, run_high = cfg.book_run_length
+    run_end = np.cumsum(rng.integers(run_low, run_high + 1, size=shape_tpl), axis=2)
+    starts = np.zeros((n_templates, levels, slots + 1), dtype=bool)
+    np.put_along_axis(starts, np.minimum(run_end, slots), True, axis=2)
+    run = np.cumsum(starts[..., :slots], axis=2)  # (T, levels, slots) run index of each book slot
+    low, high = cfg.book_height_fraction
+    run_height = np.take_along_axis(rng.uniform(low, high, size=shape_tpl), run, axis=2)
+    jitter = rng.uniform(-cfg.book_height_jitter, cfg.book_height_jitter, size=shape_tpl)
+    tpl_height = np.clip(run_height + jitter, low, high)
+    tpl_depth = np.take_along_axis(rng.uniform(*cfg.book_depth_m, size=shape_tpl), run, axis=2)
+    tpl_setback = np.take_along_axis(rng.uniform(0.0, cfg.book_setback_m, size=shape_tpl), run, axis=2)
 
     # Bay faces, ordered (row, segment, bay, side).
     n_rows, n_segments = heights.shape
@@ -276,12 +295,11 @@ def _books(
     side = np.tile([0, 1], n_rows * bays.sum())
     n_faces = len(row)
 
-    template = rng.integers(n_templates, size=n_faces)
+    template = rng.permutation(n_faces) % n_templates
     missing = rng.random((n_faces, levels, slots)) < cfg.p_book_missing
     has_gap = rng.random((n_faces, levels)) < cfg.p_gap_run
     gap_length = rng.uniform(*cfg.gap_run_m, size=(n_faces, levels))
     gap_start = rng.random((n_faces, levels)) * np.maximum(interior - gap_length, 0.0)
-    setback = rng.uniform(0.0, cfg.book_setback_m, size=(n_faces, levels, slots))
 
     width = tpl_width[template]
     end = tpl_end[template]
@@ -296,6 +314,7 @@ def _books(
     front = np.where(side == 0, layout.row_y0[row], layout.row_y0[row] + layout.row_depth)
     inward = np.where(side == 0, 1.0, -1.0)  # direction from the aisle-facing front into the shelf
 
+    setback = tpl_setback[template]
     depth = np.minimum(tpl_depth[template], cfg.shelf_depth_m - setback)
     shape = (n_faces, levels, slots)
     x0 = face_x[:, None, None] + start
@@ -325,6 +344,27 @@ def _top_items(
     z0 = heights[row, segment]
     boxes = np.column_stack([x0, y0, z0, x0 + size[:, 0], y0 + size[:, 1], z0 + size[:, 2]])
     return boxes, np.full(count, _CATEGORY["top_item"], dtype=np.uint8)
+
+
+def _ceiling_fixtures(cfg: WorldConfig, layout: _Layout, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``n_ceiling_fixtures`` light fittings, ducts and signs hanging from the ceiling at irregular positions.
+
+    Each is a box of length ``ceiling_fixture_length_m`` along x or y (equally
+    likely), width ``ceiling_fixture_width_m`` across it, hanging
+    ``ceiling_fixture_drop_m`` below the ceiling, with a uniform centre inside
+    the room (clipped to the walls). They sit above every shelf and item.
+    """
+    count = cfg.n_ceiling_fixtures
+    length = rng.uniform(*cfg.ceiling_fixture_length_m, size=count)
+    width = rng.uniform(*cfg.ceiling_fixture_width_m, size=count)
+    along_x = rng.random(count) < 0.5
+    half = np.column_stack([np.where(along_x, length, width), np.where(along_x, width, length)]) / 2
+    centre = rng.random((count, 2)) * [layout.size_x, layout.size_y]
+    low = np.maximum(centre - half, 0.0)
+    high = np.minimum(centre + half, [layout.size_x, layout.size_y])
+    bottom = cfg.ceiling_m - rng.uniform(*cfg.ceiling_fixture_drop_m, size=count)
+    boxes = np.column_stack([low, bottom, high, np.full(count, cfg.ceiling_m)])
+    return boxes, np.full(count, _CATEGORY["ceiling_fixture"], dtype=np.uint8)
 
 
 # --------------------------------------------------------------------------- free-standing items

@@ -1,0 +1,112 @@
+"""Strict loading of released checkpoints, saving of pipeline-trained ones, and where weights came from.
+
+A checkpoint file holds a state dict raw (MinkLoc3Dv2's release) or wrapped
+as ``{'state_dict': ...}`` (OverlapTransformer, and the files this pipeline
+writes) or ``{'model_state_dict': ...}`` (LoGG3D-Net). Files written by
+:func:`save_trained` also carry ``qcsa_training``: the training sequences,
+steps and seed, so their origin reads "trained on ...".
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+#: The keys that wrap a state dict in the released files (checked in this order).
+WRAPPER_KEYS = ("state_dict", "model_state_dict")
+#: The key of the training record in checkpoints this pipeline writes.
+TRAINING_KEY = "qcsa_training"
+
+
+class WeightsError(ValueError):
+    """A checkpoint that cannot be read or does not match the network: names the file and the keys."""
+
+
+@dataclass(frozen=True)
+class WeightsOrigin:
+    """Where a network's weights came from: ``text`` for captions, the file's ``sha256`` (None if untrained)."""
+
+    text: str
+    sha256: str | None
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _limited(keys: list[str], limit: int = 12) -> str:
+    shown = ", ".join(keys[:limit])
+    return shown + (f", ... ({len(keys)} in all)" if len(keys) > limit else "")
+
+
+def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any] | None]:
+    """The state dict of a checkpoint file and its training record (None for a released file)."""
+    path = Path(path)
+    try:
+        raw = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise WeightsError(f"{path}: checkpoint file not found") from None
+    except Exception as exc:  # unpickling errors have many types
+        raise WeightsError(f"{path}: not a readable torch checkpoint of tensors ({exc})") from None
+    if not isinstance(raw, dict):
+        raise WeightsError(f"{path}: expected a state dict or a dict holding one, got {type(raw).__name__}")
+    training = raw.get(TRAINING_KEY)
+    for key in WRAPPER_KEYS:
+        if isinstance(raw.get(key), dict):
+            raw = raw[key]
+            break
+    bad = [str(k) for k, v in raw.items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)]
+    if bad:
+        raise WeightsError(
+            f"{path}: not a state dict (entries that are not tensors: {_limited(bad)}); "
+            f"expected a raw state dict or one under {' or '.join(repr(k) for k in WRAPPER_KEYS)}"
+        )
+    return raw, training
+
+
+def load_strict(network: nn.Module, path: str | Path) -> WeightsOrigin:
+    """Load a checkpoint into ``network`` with no missing, unexpected or mis-shaped key; its origin."""
+    path = Path(path)
+    state, training = read_checkpoint(path)
+    expected = network.state_dict()
+    missing = sorted(set(expected) - set(state))
+    unexpected = sorted(set(state) - set(expected))
+    mismatched = sorted(
+        f"{k} {tuple(state[k].shape)} (network: {tuple(expected[k].shape)})"
+        for k in set(state) & set(expected)
+        if state[k].shape != expected[k].shape
+    )
+    problems = [
+        f"{label} keys: {_limited(keys)}"
+        for label, keys in (("missing", missing), ("unexpected", unexpected), ("mis-shaped", mismatched))
+        if keys
+    ]
+    if problems:
+        raise WeightsError(
+            f"{path}: does not match {type(network).__name__} (strict loading); " + "; ".join(problems)
+        )
+    network.load_state_dict(state, strict=True)
+    digest = file_sha256(path)
+    if training is None:
+        return WeightsOrigin(f"released {path.name} (sha256 {digest[:12]})", digest)
+    return WeightsOrigin(training_text(training), digest)
+
+
+def training_text(training: dict[str, Any]) -> str:
+    """Caption text of a training record: the sequences, steps and seed."""
+    return f"trained on {', '.join(training['sequences'])} ({training['steps']} steps, seed {training['seed']})"
+
+
+def save_trained(network: nn.Module, path: str | Path, training: dict[str, Any]) -> None:
+    """Write ``network``'s state dict with its training record (sequences, steps, seed, ...)."""
+    torch.save({"state_dict": network.state_dict(), TRAINING_KEY: training}, path)

@@ -1,0 +1,255 @@
+"""Training a learned descriptor on the synthetic training sequences with its family's own loss.
+
+Places come from the reference poses: two keyframes of the training sequences
+(pooled; they share one world) are positives when their reference positions
+lie within ``positive_m`` of each other, negatives beyond ``negative_m``
+(between the two: neither). Every step draws one batch with a
+``numpy.random.Generator`` seeded by ``seed`` (torch is seeded too, for the
+initial weights), so a budget of ``steps`` reproduces the same network as far
+as torch's CPU kernels are deterministic. Losses, on the network's 256-D
+outputs:
+
+* ``triplet`` (OverlapTransformer, after PointNetVLAD): one query, ``positives``
+  positives, ``negatives`` negatives; sum over negatives of
+  max(0, margin + max_pos d^2 - d^2(q, neg)), d^2 the squared L2 distance.
+* ``quadruplet`` (LoGG3D-Net's scene loss, non-lazy): the triplet terms plus
+  max(0, second_margin + max_pos d^2 - d^2(neg, other)) over the negatives,
+  ``other`` a negative of the query and of every negative. (LoGG3D-Net's
+  point-level contrastive loss needs point correspondences and is not used.)
+* ``truncated_smooth_ap`` (MinkLoc3Dv2): a batch of ``places`` places x
+  ``scans_per_place`` keyframes; 1 - mean over anchors and their
+  ``positives_per_query`` most similar positives of the smoothed AP, with the
+  dot product as similarity and a sigmoid of temperature ``tau`` as the step.
+
+Optimiser: Adam (``learning_rate``, ``weight_decay``), constant rate.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from tqdm import tqdm
+
+if TYPE_CHECKING:  # the descriptor module imports this one
+    from qcsa.descriptors.learned.descriptor import LearnedDescriptor
+
+PositiveInt = Annotated[int, Field(gt=0)]
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class _Training(BaseModel):
+    """Budget, seed, optimiser and place thresholds shared by every family."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    steps: PositiveInt
+    seed: int
+    learning_rate: PositiveFloat
+    weight_decay: Annotated[float, Field(ge=0)]
+    positive_m: PositiveFloat
+    negative_m: PositiveFloat
+
+    @model_validator(mode="after")
+    def _radii(self):
+        if self.positive_m >= self.negative_m:
+            raise ValueError("positive_m must be below negative_m")
+        return self
+
+
+class TripletTraining(_Training):
+    """Per step: one query, ``positives`` positives, ``negatives`` negatives; triplet ``margin``."""
+
+    positives: PositiveInt
+    negatives: PositiveInt
+    margin: PositiveFloat
+
+
+class QuadrupletTraining(TripletTraining):
+    """The triplet batch plus one other negative; ``second_margin`` for the negative-other pairs."""
+
+    second_margin: PositiveFloat
+
+
+class SmoothApTraining(_Training):
+    """Per step: ``places`` places x ``scans_per_place`` keyframes; truncated smooth AP."""
+
+    places: Annotated[int, Field(ge=2)]
+    scans_per_place: Annotated[int, Field(ge=2)]
+    positives_per_query: PositiveInt
+    tau: PositiveFloat
+
+
+class TrainingDataError(ValueError):
+    """The training sequences cannot supply the batches the configuration asks for."""
+
+
+@dataclass(frozen=True)
+class Places:
+    """Reference positions (N, 2) of the pooled training keyframes, metres, and the pairwise distances."""
+
+    positions: np.ndarray
+
+    def __post_init__(self):
+        difference = self.positions[:, None, :] - self.positions[None, :, :]
+        object.__setattr__(self, "distance", np.hypot(difference[..., 0], difference[..., 1]))
+
+    def positive(self, radius_m: float) -> np.ndarray:
+        """(N, N) bool: other keyframes within ``radius_m``."""
+        mask = self.distance <= radius_m
+        np.fill_diagonal(mask, False)
+        return mask
+
+    def negative(self, radius_m: float) -> np.ndarray:
+        """(N, N) bool: keyframes farther than ``radius_m``."""
+        return self.distance > radius_m
+
+
+def _choose(rng: np.random.Generator, candidates: np.ndarray, count: int) -> np.ndarray:
+    """``count`` of ``candidates``, without replacement when there are enough."""
+    return rng.choice(candidates, size=count, replace=len(candidates) < count)
+
+
+def triplet_batch(places: Places, cfg: TripletTraining, rng: np.random.Generator) -> np.ndarray:
+    """Keyframe indices [query, positives..., negatives...] (and, for quadruplets, the other negative)."""
+    positive, negative = places.positive(cfg.positive_m), places.negative(cfg.negative_m)
+    queries = np.flatnonzero(positive.any(axis=1) & negative.any(axis=1))
+    if len(queries) == 0:
+        raise TrainingDataError(
+            f"no training keyframe has both a positive (<= {cfg.positive_m} m) and a negative (> {cfg.negative_m} m)"
+        )
+    q = rng.choice(queries)
+    chosen = [np.array([q]), _choose(rng, np.flatnonzero(positive[q]), cfg.positives)]
+    negatives = _choose(rng, np.flatnonzero(negative[q]), cfg.negatives)
+    chosen.append(negatives)
+    if isinstance(cfg, QuadrupletTraining):
+        others = np.flatnonzero(negative[q] & negative[negatives].all(axis=0))
+        if len(others) == 0:
+            others = np.flatnonzero(negative[q])
+        chosen.append(np.array([rng.choice(others)]))
+    return np.concatenate(chosen)
+
+
+def place_batch(places: Places, cfg: SmoothApTraining, rng: np.random.Generator) -> np.ndarray:
+    """``places`` anchors farther than ``negative_m`` apart, each with ``scans_per_place - 1`` positives."""
+    positive = places.positive(cfg.positive_m)
+    candidates = list(rng.permutation(np.flatnonzero(positive.any(axis=1))))
+    anchors: list[int] = []
+    for c in candidates:
+        if all(places.distance[c, a] > cfg.negative_m for a in anchors):
+            anchors.append(c)
+        if len(anchors) == cfg.places:
+            break
+    if len(anchors) < cfg.places:
+        raise TrainingDataError(
+            f"the training sequences have only {len(anchors)} places more than {cfg.negative_m} m apart "
+            f"(places: {cfg.places})"
+        )
+    chosen = [np.concatenate([[a], _choose(rng, np.flatnonzero(positive[a]), cfg.scans_per_place - 1)]) for a in anchors]
+    return np.concatenate(chosen)
+
+
+def _squared_distances(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    return ((x[:, None, :] - y[None, :, :]) ** 2).sum(-1)
+
+
+def triplet_loss(embeddings: torch.Tensor, cfg: TripletTraining) -> torch.Tensor:
+    """Triplet (and, for :class:`QuadrupletTraining`, quadruplet) loss of one ``triplet_batch``."""
+    query, positives = embeddings[:1], embeddings[1 : 1 + cfg.positives]
+    negatives = embeddings[1 + cfg.positives : 1 + cfg.positives + cfg.negatives]
+    hardest_positive = _squared_distances(query, positives).max()
+    loss = (cfg.margin + hardest_positive - _squared_distances(query, negatives)).clamp(min=0).sum()
+    if isinstance(cfg, QuadrupletTraining):
+        other = embeddings[-1:]
+        second = (cfg.second_margin + hardest_positive - _squared_distances(negatives, other)).clamp(min=0).sum()
+        loss = loss + second
+    return loss
+
+
+def truncated_smooth_ap_loss(
+    embeddings: torch.Tensor, positive: torch.Tensor, negative: torch.Tensor, cfg: SmoothApTraining
+) -> torch.Tensor:
+    """1 - mean truncated smooth AP of a ``place_batch`` given (B, B) positive / negative masks."""
+    similarity = embeddings @ embeddings.T
+    ranked = similarity.detach().masked_fill(~positive, float("-inf"))
+    k = min(cfg.positives_per_query, len(embeddings) - 1)
+    closest = torch.topk(ranked, k=k, dim=1).indices  # (B, k)
+    difference = similarity[:, None, :] - similarity.gather(1, closest)[:, :, None]  # (B, k, B)
+    step = torch.sigmoid((difference / cfg.tau).clamp(-50, 50))
+    not_self = torch.ones_like(step).scatter(2, closest[:, :, None], 0.0)
+    rank_positive = (step * positive[:, None, :] * not_self).sum(2) + 1.0
+    rank_all = rank_positive + (step * negative[:, None, :]).sum(2)
+    valid = positive.gather(1, closest).float()
+    per_query = valid.sum(1)
+    keep = per_query > 0
+    ap = ((rank_positive / rank_all) * valid).sum(1)[keep] / per_query[keep]
+    return 1.0 - ap.mean()
+
+
+@dataclass(frozen=True)
+class TrainingResult:
+    """Loss per step and the wall-clock seconds the steps took."""
+
+    losses: list[float]
+    seconds: float
+
+
+def train(
+    descriptor: "LearnedDescriptor",
+    scans: Sequence[Callable[[], np.ndarray]],
+    positions: np.ndarray,
+    *,
+    threads: int,
+    progress: bool = True,
+) -> TrainingResult:
+    """Train ``descriptor``'s network in place for its ``training.steps``.
+
+    ``scans[i]`` loads keyframe i (sensor-frame points, metres), ``positions``
+    (N, 2) are the reference positions of the same keyframes in one world
+    frame. Inputs are prepared once per keyframe as the batches reach them.
+    """
+    cfg = descriptor.training
+    if len(scans) != len(positions):
+        raise ValueError(f"{len(scans)} scans for {len(positions)} positions")
+    places = Places(np.asarray(positions, dtype=np.float64))
+    rng = np.random.default_rng(cfg.seed)
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        network = descriptor.initialise(cfg.seed)
+        network.train()
+        optimiser = torch.optim.Adam(
+            [p for p in network.parameters() if p.requires_grad], lr=cfg.learning_rate, weight_decay=cfg.weight_decay
+        )
+        inputs: dict[int, Any] = {}
+        losses: list[float] = []
+        start = time.perf_counter()
+        for _ in tqdm(range(cfg.steps), desc=f"training {type(descriptor).__name__}", disable=not progress):
+            if isinstance(cfg, SmoothApTraining):
+                batch = place_batch(places, cfg, rng)
+            else:
+                batch = triplet_batch(places, cfg, rng)
+            for i in batch:
+                if i not in inputs:
+                    inputs[i] = descriptor.prepare(scans[i]())
+            embeddings = descriptor.embed([inputs[i] for i in batch])
+            if isinstance(cfg, SmoothApTraining):
+                sub = np.ix_(batch, batch)
+                positive = torch.from_numpy(places.positive(cfg.positive_m)[sub])
+                negative = torch.from_numpy(places.negative(cfg.negative_m)[sub])
+                loss = truncated_smooth_ap_loss(embeddings, positive, negative, cfg)
+            else:
+                loss = triplet_loss(embeddings, cfg)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            losses.append(float(loss.detach()))
+        network.eval()
+        return TrainingResult(losses, time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(previous_threads)

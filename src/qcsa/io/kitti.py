@@ -1,0 +1,95 @@
+"""KITTI odometry sequences.
+
+Layout under the dataset root (the folder holding ``sequences/`` and ``poses/``)::
+
+    sequences/<seq>/velodyne/NNNNNN.bin   float32 records (x, y, z, reflectance), LiDAR frame, metres
+    sequences/<seq>/times.txt             one stamp per scan, seconds
+    sequences/<seq>/calib.txt             lines "P0: ...", ..., "Tr: <12 values>": Tr = cam0 <- velodyne, 3x4
+    poses/<seq>.txt                       one 3x4 row-major pose of camera 0 per scan, relative to scan 0
+
+The reference is brought into the LiDAR frame: ``T_velo = Tr^-1 T_cam Tr``, so the world is
+the LiDAR frame of scan 0 (x forward, y left, z up).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.stream import StampedScanReader, read_records
+from qcsa.io.trajectory import (
+    Trajectory,
+    check_increasing,
+    matrices_to_poses,
+    parse_floats,
+    read_kitti_poses,
+    read_table,
+)
+
+KITTI_POINT = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("reflectance", "<f4")])
+
+
+def read_kitti_calibration(path: str | Path) -> np.ndarray:
+    """4x4 ``Tr`` (camera 0 <- velodyne) of a KITTI ``calib.txt``."""
+    path = Path(path)
+    if not path.is_file():
+        raise SequenceFormatError(f"{path}: calibration file not found")
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SequenceFormatError(f"{path}: unreadable ({exc})") from None
+    entries = {}
+    for number, text in enumerate(lines, start=1):
+        key, _, value = text.partition(":")
+        entries[key.strip()] = (number, value.split())
+    if "Tr" not in entries:
+        raise SequenceFormatError(f"{path}: no 'Tr:' line (velodyne -> camera 0 transform)")
+    number, values = entries["Tr"]
+    if len(values) != 12:
+        raise SequenceFormatError(f"{path}: 'Tr:' has {len(values)} values, expected 12")
+    transform = np.eye(4)
+    transform[:3, :] = parse_floats(path, np.array([number]), [values]).reshape(3, 4)
+    return transform
+
+
+def camera_to_lidar_poses(camera_poses: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) camera-0 poses -> LiDAR poses ``Tr^-1 T_cam Tr`` for ``tr`` = camera 0 <- velodyne."""
+    return np.linalg.inv(tr) @ np.asarray(camera_poses) @ tr
+
+
+class KittiReader(StampedScanReader):
+    """One KITTI odometry sequence ``seq`` under ``root``."""
+
+    def __init__(self, root: str | Path, seq: str, odometry: Trajectory | None, tolerance_s: float, voxel_m: float):
+        self.root = Path(root)
+        self.folder = self.root / "sequences" / seq
+        self.poses_file = self.root / "poses" / f"{seq}.txt"
+        super().__init__(self.folder, odometry, tolerance_s, voxel_m)
+        velodyne = self.folder / "velodyne"
+        if not velodyne.is_dir():
+            raise SequenceFormatError(f"{velodyne}: scan folder not found")
+        self.scan_files = sorted(velodyne.glob("*.bin"))
+        if not self.scan_files:
+            raise SequenceFormatError(f"{velodyne}: no .bin scans")
+
+    def scan_stamps(self) -> np.ndarray:
+        path = self.folder / "times.txt"
+        numbers, rows = read_table(path, 1)
+        stamps = parse_floats(path, numbers, rows)[:, 0]
+        if len(stamps) != len(self.scan_files):
+            raise SequenceFormatError(f"{path}: {len(stamps)} stamps for {len(self.scan_files)} scans")
+        check_increasing(stamps, path, "row", numbers)
+        return stamps
+
+    def reference(self) -> Trajectory:
+        tr = read_kitti_calibration(self.folder / "calib.txt")
+        lidar = camera_to_lidar_poses(read_kitti_poses(self.poses_file), tr)
+        return Trajectory(self.poses_file, None, matrices_to_poses(lidar))
+
+    def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
+        for i in indices:
+            records = read_records(self.scan_files[i], KITTI_POINT)
+            yield np.column_stack([records["x"], records["y"], records["z"]])

@@ -1,0 +1,95 @@
+"""Real-data sources from the configuration: which reader, which files, and the checked import."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import TypeAdapter
+
+from qcsa.config import (
+    HeliprSourceConfig,
+    KeyframeConfig,
+    KittiSourceConfig,
+    MulranSourceConfig,
+    RealSourceConfig,
+    RosbagSourceConfig,
+    SourceConfig,
+)
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.helipr import HeliprReader
+from qcsa.io.keyframes import select_keyframes
+from qcsa.io.kitti import KittiReader
+from qcsa.io.mulran import MulranReader
+from qcsa.io.reader import import_sequence
+from qcsa.io.rosbag import RosbagReader
+from qcsa.io.stream import StampedScanReader
+from qcsa.io.trajectory import Trajectory, euler_pose_matrix
+
+
+def parse_source(raw: dict) -> SourceConfig:
+    """The typed source section from its plain form (as rules pass it to scripts)."""
+    return TypeAdapter(SourceConfig).validate_python(raw)
+
+
+def source_path(source: RealSourceConfig, template: str, seq: str) -> Path:
+    """A per-sequence path of the source: ``template`` with ``{seq}`` filled in, relative to ``source.root``."""
+    return Path(source.root) / template.format(seq=seq)
+
+
+def open_reader(source: RealSourceConfig, seq: str, odometry: Trajectory | None) -> StampedScanReader:
+    """The reader of sequence ``seq`` of a configured real-data source, joined with ``odometry`` (or None)."""
+    common = dict(odometry=odometry, tolerance_s=source.interpolation_tolerance_s, voxel_m=source.scan_voxel_m)
+    root = Path(source.root)
+    if isinstance(source, KittiSourceConfig):
+        return KittiReader(root, seq, **common)
+    if isinstance(source, MulranSourceConfig):
+        return MulranReader(root / seq, euler_pose_matrix(*source.base_to_lidar), **common)
+    if isinstance(source, HeliprSourceConfig):
+        return HeliprReader(root / seq, source.sensor, **common)
+    if isinstance(source, RosbagSourceConfig):
+        return RosbagReader(
+            source_path(source, source.bag, seq),
+            source.topic,
+            source.stamp,
+            source_path(source, source.reference.file, seq),
+            source.reference.format,
+            **common,
+        )
+    raise TypeError(f"not a real-data source: {type(source).__name__}")
+
+
+def stream_settings(raw: dict) -> dict:
+    """The keys of a plain real-data source section that determine its scan stream and KISS-ICP's result on it.
+
+    The interpolation tolerance, the keyframe voxel size and the pose files do not, so
+    the KISS-ICP rule carries only these and a change to the others does not rerun it.
+    """
+    ignored = {"interpolation_tolerance_s", "scan_voxel_m", "reference", "odometry"}
+    return {**{key: value for key, value in raw.items() if key not in ignored}, "kiss_icp": raw["odometry"]["kiss_icp"]}
+
+
+def minimum_keyframes(exclusion_frames: int, horizon_max: int) -> int:
+    """Keyframes a sequence needs for one query with a retrievable database keyframe and a full segment.
+
+    A query q has database keyframes t <= q - ``exclusion_frames`` and its segment spans
+    q .. q + ``horizon_max`` - 1, so N >= exclusion_frames + horizon_max.
+    """
+    return exclusion_frames + horizon_max
+
+
+def import_real_sequence(
+    reader: StampedScanReader, out_dir: str | Path, keyframes: KeyframeConfig, min_keyframes: int
+) -> dict[str, int]:
+    """Select keyframes, check the sequence is long enough and write the standard format.
+
+    Returns the counts of stream scans, scans dropped outside the trajectories and keyframes.
+    """
+    frame_ids, _, _, odo = reader.poses()
+    selected = len(select_keyframes(odo[:, :3], odo[:, 3:], keyframes.min_translation_m, keyframes.min_rotation_deg))
+    if selected < min_keyframes:
+        raise SequenceFormatError(
+            f"{reader.source}: {selected} keyframes, too short for the segment horizon "
+            f"(at least {min_keyframes} = retrieval.exclusion_frames + qcsa.horizon[1] needed)"
+        )
+    written = import_sequence(reader, out_dir, keyframes.min_translation_m, keyframes.min_rotation_deg)
+    return {"scans": len(frame_ids) + reader.dropped, "dropped": reader.dropped, "keyframes": written}

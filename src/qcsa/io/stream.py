@@ -1,0 +1,154 @@
+"""Real-data readers: a stream of stamped scans with a reference trajectory, joined with odometry.
+
+Every real-data source (KITTI, MulRan, HeLiPR, ROS bags) is a :class:`StampedScanReader`:
+it lists the stamps of every scan of its stream (frame ids are positions in that stream),
+yields scans, and gives its reference trajectory. Joined with an odometry trajectory (a pose
+file or KISS-ICP's output, see :func:`kiss_icp_trajectory`) it implements
+:class:`~qcsa.io.reader.SequenceReader`.
+
+Both trajectories are taken at the scan stamps (:func:`~qcsa.io.trajectory.poses_at_scans`);
+scans outside the time range of either are dropped and counted in :attr:`dropped`. The
+odometry is re-anchored on the reference's first kept pose (``T_ref0 T_odo0^-1 T_odo``):
+the odometry-only baseline and the pose graphs start where the reference starts, as for
+simulated data.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Iterator
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.reader import Frame, SequenceReader
+from qcsa.io.trajectory import Trajectory, matrices_to_poses, poses_at_scans, poses_to_matrices
+
+
+def read_records(path: Path, dtype: np.dtype) -> np.ndarray:
+    """A binary scan file as an array of packed ``dtype`` records; its size must be a multiple of the record size."""
+    if not path.is_file():
+        raise SequenceFormatError(f"{path}: scan file not found")
+    size = path.stat().st_size
+    if size % dtype.itemsize:
+        raise SequenceFormatError(
+            f"{path}: {size} bytes is not a multiple of the {dtype.itemsize}-byte point record"
+        )
+    return np.fromfile(path, dtype=dtype)
+
+
+def clean_points(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """float32 (n, 3) returns of an (m, >=3) scan: no-return points (non-finite or at the origin) dropped,
+    then one centroid per ``voxel_m`` cube (metres; 0 keeps every point)."""
+    xyz = np.asarray(points[:, :3], dtype=np.float64)
+    xyz = xyz[np.isfinite(xyz).all(axis=1) & (xyz != 0).any(axis=1)]
+    if voxel_m > 0 and len(xyz):
+        _, cell, counts = np.unique(np.floor(xyz / voxel_m).astype(np.int64), axis=0, return_inverse=True, return_counts=True)
+        cell = cell.ravel()
+        xyz = np.stack([np.bincount(cell, weights=xyz[:, i]) for i in range(3)], axis=1) / counts[:, None]
+    return xyz.astype(np.float32)
+
+
+class StampedScanReader(SequenceReader):
+    """A stream of stamped scans with a reference trajectory, joined with an odometry trajectory.
+
+    ``odometry`` may be None to read only scans and stamps (as KISS-ICP does);
+    ``tolerance_s`` bounds the distance in time from a scan to its nearest trajectory
+    pose; ``voxel_m`` downsamples the keyframe scans (0 = every point).
+    """
+
+    def __init__(self, source: Path, odometry: Trajectory | None, tolerance_s: float, voxel_m: float):
+        self.source = Path(source)
+        self.odometry = odometry
+        self.tolerance_s = tolerance_s
+        self.voxel_m = voxel_m
+        self.dropped = 0
+
+    @abstractmethod
+    def scan_stamps(self) -> np.ndarray:
+        """(N,) stamps of every scan of the stream, seconds, strictly increasing."""
+
+    @abstractmethod
+    def reference(self) -> Trajectory:
+        """The reference trajectory (of the sensor, or of the body carrying it: see :meth:`sensor_in_body`)."""
+
+    @abstractmethod
+    def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
+        """The scans at the given increasing stream positions, as (n, >=3) arrays in the sensor frame."""
+
+    def sensor_in_body(self) -> np.ndarray:
+        """4x4 pose of the sensor in the frame the reference trajectory tracks (identity: the sensor itself)."""
+        return np.eye(4)
+
+    def scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
+        """float32 (n, 3) scans at the given stream positions with no-return points dropped (not downsampled)."""
+        for points in self.raw_scans(np.asarray(indices)):
+            yield clean_points(points, 0.0)
+
+    @cached_property
+    def _joined(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(kept stream positions, stamps, reference and anchored odometry poses); sets :attr:`dropped`."""
+        if self.odometry is None:
+            raise ValueError(f"{self.source}: a reader without odometry has no poses")
+        stamps = self.scan_stamps()
+        reference = self.reference()
+        ref, in_ref = poses_at_scans(reference, stamps, self.tolerance_s)
+        odo, in_odo = poses_at_scans(self.odometry, stamps, self.tolerance_s)
+        keep = np.flatnonzero(in_ref & in_odo)
+        if len(keep) == 0:
+            raise SequenceFormatError(
+                f"{self.source}: no scan lies within the time range of both the reference "
+                f"({reference.source}) and the odometry ({self.odometry.source})"
+            )
+        self.dropped = len(stamps) - len(keep)
+        ref_world = poses_to_matrices(ref[keep]) @ self.sensor_in_body()
+        odo_world = poses_to_matrices(odo[keep])
+        anchored = ref_world[0] @ np.linalg.inv(odo_world[0]) @ odo_world
+        return keep, stamps[keep], matrices_to_poses(ref_world), matrices_to_poses(anchored)
+
+    def poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        keep, stamps, ref, odo = self._joined
+        return keep.copy(), stamps.copy(), ref.copy(), odo.copy()
+
+    def frames(self, frame_ids: np.ndarray) -> Iterator[Frame]:
+        keep, stamps, ref, odo = self._joined
+        frame_ids = np.asarray(frame_ids, dtype=np.int64)
+        rows = np.searchsorted(keep, frame_ids)
+        if (rows >= len(keep)).any() or (keep[np.minimum(rows, len(keep) - 1)] != frame_ids).any():
+            raise ValueError(f"{self.source}: frames requested that have no reference or odometry pose")
+        if (np.diff(frame_ids) <= 0).any():
+            raise ValueError(f"{self.source}: frame ids must be increasing")
+        scans = self.raw_scans(frame_ids)
+        for row, frame_id, points in zip(rows, frame_ids, tqdm(scans, total=len(frame_ids), desc="scans", unit="scan")):
+            yield Frame(int(frame_id), float(stamps[row]), clean_points(points, self.voxel_m), ref[row], odo[row])
+
+
+def kiss_icp_trajectory(
+    reader: StampedScanReader, voxel_size_m: float, max_range_m: float, min_range_m: float, threads: int
+) -> Trajectory:
+    """KISS-ICP odometry of every scan of the reader's stream, relative to its first scan (no deskewing).
+
+    ``voxel_size_m`` is KISS-ICP's map voxel, ``max_range_m``/``min_range_m`` its range
+    filter, metres; registration uses ``threads`` threads. Returns the sensor poses at the
+    scan stamps.
+    """
+    from kiss_icp.config import load_config  # imported here: only this rule needs KISS-ICP
+    from kiss_icp.kiss_icp import KissICP
+
+    config = load_config(None)
+    config.data.max_range = max_range_m
+    config.data.min_range = min_range_m
+    config.data.deskew = False
+    config.mapping.voxel_size = voxel_size_m  # load_config derived it from the default range
+    config.registration.max_num_threads = threads
+    odometry = KissICP(config)
+    stamps = reader.scan_stamps()
+    matrices = np.empty((len(stamps), 4, 4))
+    scans = reader.scans(np.arange(len(stamps)))
+    for i, points in enumerate(tqdm(scans, total=len(stamps), desc="kiss-icp", unit="scan")):
+        odometry.register_frame(points.astype(np.float64), np.array([]))
+        matrices[i] = odometry.last_pose
+    return Trajectory(reader.source, stamps, matrices_to_poses(matrices))

@@ -1,0 +1,93 @@
+"""HeLiPR reader: per-sensor packed point records and the sensor's own ground truth."""
+
+import struct
+
+import numpy as np
+import pytest
+
+from qcsa.config import validate_config
+from qcsa.io import HeliprReader, SequenceFormatError
+from qcsa.io.helipr import AEVA_LAST_STAMP_WITHOUT_INTENSITY, SENSOR_RECORDS, record_layout
+from qcsa.io.sources import open_reader, parse_source
+from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_tum
+from tests.test_io_kitti import template_config
+
+START_NS = 1_692_000_000_000_000_000  # after the Aeva layout change
+# The File Player's struct formats (little-endian, packed) and their record sizes.
+STRUCTS = {"Ouster": ("<ffffIHHH", 26), "Velodyne": ("<ffffHf", 22), "Avia": ("<fffBBBL", 19), "Aeva": ("<ffffflBf", 29)}
+
+
+def lidar_poses(n: int) -> np.ndarray:
+    return np.stack([euler_pose_matrix(2.0 * i, 0.5 * i, 0.0, 0.0, 1.0, 5.0 * i) for i in range(n)])
+
+
+def write_helipr_sequence(folder, sensor, stamps_ns, poses, points_per_scan, seed=0):
+    """LiDAR/<sensor>/<t_ns>.bin scans packed with ``struct`` and LiDAR_GT/global_<sensor>_gt.txt."""
+    rng = np.random.default_rng(seed)
+    fmt = STRUCTS[sensor][0] if not (sensor == "Aeva" and stamps_ns[0] <= AEVA_LAST_STAMP_WITHOUT_INTENSITY) else "<ffffflB"
+    scans_dir = folder / "LiDAR" / sensor
+    scans_dir.mkdir(parents=True)
+    scans = []
+    for stamp, count in zip(stamps_ns, points_per_scan):
+        xyz = rng.uniform(-30, 30, (count, 3)).astype(np.float32)
+        extra = [(7,) * (len(fmt) - 4) for _ in range(count)]
+        (scans_dir / f"{stamp}.bin").write_bytes(b"".join(struct.pack(fmt, *p, *e) for p, e in zip(xyz.tolist(), extra)))
+        scans.append(xyz)
+    (folder / "LiDAR_GT").mkdir()
+    quaternions = matrices_to_poses(poses)[:, 3:]
+    lines = [f"{s} {p[0, 3]} {p[1, 3]} {p[2, 3]} {q[1]} {q[2]} {q[3]} {q[0]}" for s, p, q in zip(stamps_ns, poses, quaternions)]
+    (folder / "LiDAR_GT" / f"global_{sensor}_gt.txt").write_text("\n".join(lines) + "\n")
+    return scans
+
+
+def test_record_layouts_match_the_file_player_structs():
+    for sensor, (fmt, size) in STRUCTS.items():
+        assert struct.calcsize(fmt) == size == SENSOR_RECORDS[sensor].itemsize
+    assert record_layout("Aeva", AEVA_LAST_STAMP_WITHOUT_INTENSITY).itemsize == 25
+    assert record_layout("Aeva", AEVA_LAST_STAMP_WITHOUT_INTENSITY + 1).itemsize == 29
+
+
+@pytest.mark.parametrize("sensor", sorted(STRUCTS))
+def test_every_sensor_reads_points_and_poses(tmp_path, sensor):
+    stamps = START_NS + 100_000_000 * np.arange(6)
+    poses = lidar_poses(6)
+    scans = write_helipr_sequence(tmp_path / "Bridge01", sensor, stamps, poses, [40, 41, 42, 43, 44, 45])
+    gt = read_tum(tmp_path / "Bridge01" / "LiDAR_GT" / f"global_{sensor}_gt.txt", stamps_in_ns=True)
+    reader = HeliprReader(tmp_path / "Bridge01", sensor, gt, 0.01, 0.0)
+    frame_ids, read_stamps, ref, odo = reader.poses()
+    np.testing.assert_array_equal(frame_ids, np.arange(6))
+    np.testing.assert_allclose(read_stamps - START_NS / 1e9, 0.1 * np.arange(6), atol=1e-6)
+    np.testing.assert_allclose(poses_to_matrices(ref), poses, atol=1e-9)
+    for frame in reader.frames(np.array([1, 5])):
+        np.testing.assert_array_equal(frame.points, scans[frame.frame_id])
+
+
+def test_aeva_scans_before_the_intensity_field(tmp_path):
+    stamps = AEVA_LAST_STAMP_WITHOUT_INTENSITY - 100_000_000 * np.arange(3)[::-1]
+    scans = write_helipr_sequence(tmp_path / "Town01", "Aeva", stamps, lidar_poses(3), [10, 11, 12])
+    reader = HeliprReader(tmp_path / "Town01", "Aeva", None, 0.01, 0.0)
+    assert [len(s) for s in reader.scans(np.arange(3))] == [10, 11, 12]
+    np.testing.assert_array_equal(next(reader.scans(np.array([2]))), scans[2])
+
+
+def test_record_size_mismatch_names_the_scan(tmp_path):
+    stamps = START_NS + 100_000_000 * np.arange(3)
+    write_helipr_sequence(tmp_path / "Bridge01", "Ouster", stamps, lidar_poses(3), [10, 10, 10])
+    path = tmp_path / "Bridge01" / "LiDAR" / "Ouster" / f"{stamps[1]}.bin"
+    path.write_bytes(path.read_bytes()[:-3])
+    reader = HeliprReader(tmp_path / "Bridge01", "Ouster", None, 0.01, 0.0)
+    with pytest.raises(SequenceFormatError, match=rf"{stamps[1]}\.bin: 257 bytes is not a multiple of the 26-byte point record"):
+        list(reader.scans(np.arange(3)))
+
+
+def test_missing_ground_truth_and_template(tmp_path, default_config):
+    stamps = START_NS + 100_000_000 * np.arange(3)
+    write_helipr_sequence(tmp_path / "Bridge02", "Ouster", stamps, lidar_poses(3), [10, 10, 10])
+    (tmp_path / "Bridge02" / "LiDAR_GT" / "global_Ouster_gt.txt").unlink()
+    source = parse_source(validate_config(template_config("helipr.yaml", default_config, tmp_path)).model_dump()["source"])
+    reader = open_reader(source, "Bridge02", None)
+    assert isinstance(reader, HeliprReader) and reader.sensor == "Ouster"
+    with pytest.raises(SequenceFormatError, match=r"Bridge02/LiDAR_GT/global_Ouster_gt\.txt: file not found"):
+        reader.reference()
+    with pytest.raises(SequenceFormatError, match=r"Bridge09/LiDAR/Ouster: scan folder not found"):
+        open_reader(source, "Bridge09", None)

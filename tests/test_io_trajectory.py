@@ -1,0 +1,180 @@
+"""Pose files and poses at scan stamps: TUM/KITTI reading, linear + SLERP interpolation, the joined reader."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+from qcsa.io import SequenceFormatError, StampedScanReader, Trajectory, read_trajectory, read_tum, write_tum
+from qcsa.io.stream import clean_points
+from qcsa.io.trajectory import (
+    euler_pose_matrix,
+    interpolate,
+    matrices_to_poses,
+    ns_to_seconds,
+    poses_at_scans,
+    poses_to_matrices,
+    slerp,
+)
+from qcsa.poses import yaw_to_quaternion
+
+
+def _poses(xyz, quaternions):
+    return np.column_stack([xyz, quaternions])
+
+
+def test_tum_round_trip_skips_comments(tmp_path):
+    rng = np.random.default_rng(0)
+    stamps = 1.6e9 + np.cumsum(rng.uniform(0.05, 0.15, 20))
+    quaternions = Rotation.random(20, random_state=1).as_quat(scalar_first=True)
+    poses = _poses(rng.normal(0, 1e5, (20, 3)), quaternions)
+    write_tum(tmp_path / "t.tum", stamps, poses)
+    text = (tmp_path / "t.tum").read_text()
+    assert text.startswith("# timestamp tx ty tz qx qy qz qw")
+    (tmp_path / "t.tum").write_text(text.replace("\n", "\n\n", 3))  # blank lines too
+    trajectory = read_tum(tmp_path / "t.tum")
+    np.testing.assert_array_equal(trajectory.stamps, stamps)  # 9 decimals survive 1.6e9 s in float64
+    np.testing.assert_allclose(trajectory.poses[:, :3], poses[:, :3], atol=1e-8)
+    np.testing.assert_allclose(np.abs(np.sum(trajectory.poses[:, 3:] * quaternions, axis=1)), 1.0, atol=1e-12)
+
+
+def test_tum_column_order_is_t_xyz_then_xyzw(tmp_path):
+    (tmp_path / "one.tum").write_text("5.0 1 2 3 0 0 0.7071067811865476 0.7071067811865476\n")
+    trajectory = read_trajectory(tmp_path / "one.tum", "tum")
+    np.testing.assert_allclose(trajectory.poses, [[1, 2, 3, 0.7071067811865476, 0, 0, 0.7071067811865476]])
+    assert trajectory.stamps.tolist() == [5.0]
+
+
+def test_nanosecond_stamps_keep_every_digit(tmp_path):
+    (tmp_path / "gt.txt").write_text("1691936557946849179 0 0 0 0 0 0 1\n1691936558046849180 1 0 0 0 0 0 1\n")
+    trajectory = read_tum(tmp_path / "gt.txt", stamps_in_ns=True)
+    assert trajectory.stamps[1] - trajectory.stamps[0] == pytest.approx(0.100000001, abs=1e-6)
+    assert ns_to_seconds(np.array([1_000_000_001]))[0] == 1.000000001
+
+
+def test_kitti_file_has_no_stamps_and_one_pose_per_scan(tmp_path):
+    matrices = np.stack([euler_pose_matrix(i, 0, 0, 0, 0, 10 * i) for i in range(3)])
+    np.savetxt(tmp_path / "p.txt", matrices[:, :3].reshape(3, 12))
+    trajectory = read_trajectory(tmp_path / "p.txt", "kitti")
+    assert trajectory.stamps is None
+    poses, inside = poses_at_scans(trajectory, np.array([0.0, 0.1, 0.2]), 0.01)
+    np.testing.assert_allclose(poses_to_matrices(poses), matrices, atol=1e-12)
+    assert inside.all()
+    with pytest.raises(SequenceFormatError, match=r"p\.txt: 3 poses for 4 scans"):
+        poses_at_scans(trajectory, np.arange(4.0), 0.01)
+
+
+def test_matrix_pose_round_trip():
+    matrices = np.stack([euler_pose_matrix(*np.random.default_rng(i).normal(size=3), *np.random.default_rng(i).uniform(-180, 180, 3)) for i in range(10)])
+    np.testing.assert_allclose(poses_to_matrices(matrices_to_poses(matrices)), matrices, atol=1e-12)
+    assert (matrices_to_poses(matrices)[:, 3] >= 0).all()
+
+
+def test_interpolation_hand_case():
+    # From the origin facing +x to (2, 4, 0) facing +y over 2 s: at 0.5 s a quarter of the way, yaw 22.5 deg.
+    trajectory = Trajectory(Path("hand.tum"), np.array([0.0, 2.0]), _poses([[0, 0, 0], [2, 4, 0]], yaw_to_quaternion(np.deg2rad([0, 90]))))
+    poses, inside = interpolate(trajectory, np.array([0.5, 2.0]), 1.0)
+    np.testing.assert_allclose(poses[0, :3], [0.5, 1.0, 0.0])
+    np.testing.assert_allclose(poses[0, 3:], yaw_to_quaternion(np.deg2rad([22.5]))[0], atol=1e-12)
+    np.testing.assert_allclose(poses[1], trajectory.poses[1], atol=1e-12)
+    assert inside.all()
+
+
+def test_slerp_matches_scipy_and_takes_the_short_arc():
+    rotations = Rotation.random(50, random_state=3)
+    q = rotations.as_quat(scalar_first=True)
+    q[1::2] *= -1  # same rotations, opposite hemisphere
+    weights = np.random.default_rng(4).random(49)
+    ours = slerp(q[:-1], q[1:], weights)
+    times = np.arange(50.0)
+    reference = Slerp(times, rotations)(times[:-1] + weights).as_quat(scalar_first=True)
+    np.testing.assert_allclose(np.abs(np.sum(ours * reference, axis=1)), 1.0, atol=1e-9)
+    np.testing.assert_allclose(slerp(q[:1], q[:1], np.array([0.3])), q[:1], atol=1e-12)
+
+
+def test_scans_outside_the_time_range_are_dropped():
+    trajectory = Trajectory(Path("t.tum"), np.array([1.0, 2.0, 3.0]), _poses(np.zeros((3, 3)), yaw_to_quaternion(np.zeros(3))))
+    poses, inside = interpolate(trajectory, np.array([0.5, 1.0, 1.5, 3.0, 3.01]), 0.6)
+    np.testing.assert_array_equal(inside, [False, True, True, True, False])
+    assert np.isnan(poses[~inside]).all() and np.isfinite(poses[inside]).all()
+
+
+def test_a_scan_far_from_every_pose_is_an_error():
+    stamps = np.array([0.0, 0.1, 5.0, 5.1])
+    trajectory = Trajectory(Path("/data/gap.tum"), stamps, _poses(np.zeros((4, 3)), yaw_to_quaternion(np.zeros(4))))
+    interpolate(trajectory, np.array([0.15, 4.85]), 0.2)  # 0.05 s and 0.15 s from a pose
+    with pytest.raises(SequenceFormatError, match=r"/data/gap\.tum: no pose within 0\.2 s of the scan at 2\.5 s \(frame 1; nearest pose 2\.400 s away\)"):
+        interpolate(trajectory, np.array([0.05, 2.5]), 0.2)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n0.5 0 0 0 0 0 0 1\n", "timestamps not strictly increasing at line 3"),
+        ("# header\n0 0 0 0 0 0 0 1\n0 0 0 0 0 0 0 1\n", "timestamps not strictly increasing at line 3"),
+        ("0 0 0 0 0 0 1\n", "line 1 has 7 values, expected 8"),
+        ("0 0 0 zero 0 0 0 1\n", "line 1 is not numeric"),
+        ("0 0 0 nan 0 0 0 1\n", "non-finite value at line 1"),
+        ("0 0 0 0 0 0 0 2\n", "quaternion at line 1 is not unit length"),
+        ("# only a comment\n", "no rows"),
+    ],
+)
+def test_bad_tum_files_are_named(tmp_path, text, message):
+    path = tmp_path / "traj.tum"
+    path.write_text(text)
+    with pytest.raises(SequenceFormatError, match=message) as error:
+        read_tum(path)
+    assert str(error.value).startswith(f"{path}: ")
+
+
+def test_missing_pose_file(tmp_path):
+    with pytest.raises(SequenceFormatError, match=r"nowhere\.tum: file not found"):
+        read_trajectory(tmp_path / "nowhere.tum", "tum")
+
+
+def test_clean_points_drops_no_returns_and_averages_voxels():
+    points = np.array([[0, 0, 0], [np.nan, 1, 1], [0.1, 0.1, 0.1], [0.3, 0.1, 0.1], [1.5, 0, 0]], dtype=np.float32)
+    np.testing.assert_allclose(clean_points(points, 0.0), points[[2, 3, 4]])
+    cleaned = clean_points(points, 1.0)
+    np.testing.assert_allclose(cleaned[np.argsort(cleaned[:, 0])], [[0.2, 0.1, 0.1], [1.5, 0, 0]], atol=1e-6)
+
+
+class _ListReader(StampedScanReader):
+    """Stamps 0..9 s, a reference from 2 s to 11 s along +x with yaw 30 deg, scans of k + 1 points."""
+
+    def scan_stamps(self):
+        return np.arange(10.0)
+
+    def reference(self):
+        stamps = np.arange(2.0, 12.0)
+        return Trajectory(Path("ref.tum"), stamps, _poses(np.column_stack([stamps, np.zeros((10, 2))]), yaw_to_quaternion(np.full(10, np.pi / 6))))
+
+    def raw_scans(self, indices):
+        for i in indices:
+            yield np.full((i + 1, 3), float(i + 1))
+
+
+def test_joined_reader_drops_counts_and_anchors_odometry():
+    # Odometry from its own origin, rotated: moving along its y axis at 2 m/s.
+    odometry = Trajectory(Path("odo.tum"), np.arange(10.0), _poses(np.column_stack([np.zeros(10), 2 * np.arange(10.0), np.zeros(10)]), yaw_to_quaternion(np.full(10, np.pi / 2))))
+    reader = _ListReader(Path("bag"), odometry, 0.01, 0.0)
+    frame_ids, stamps, ref, odo = reader.poses()
+    np.testing.assert_array_equal(frame_ids, np.arange(2, 10))
+    assert reader.dropped == 2
+    np.testing.assert_allclose(ref[:, 0], stamps)
+    # Anchored on the first kept reference pose: start (2, 0, 0) facing 30 deg, then 2 m per second forward.
+    np.testing.assert_allclose(odo[0], ref[0], atol=1e-12)
+    step = 2 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
+    np.testing.assert_allclose(odo[:, :2], ref[0, :2] + np.arange(8)[:, None] * step, atol=1e-9)
+    np.testing.assert_allclose(odo[:, 3:], ref[:, 3:], atol=1e-12)
+    frames = list(reader.frames(np.array([3, 7])))
+    assert [len(f.points) for f in frames] == [4, 8] and [f.stamp for f in frames] == [3.0, 7.0]
+    with pytest.raises(ValueError, match="no reference or odometry pose"):
+        list(reader.frames(np.array([1])))
+
+
+def test_joined_reader_with_no_overlap_names_both_files():
+    odometry = Trajectory(Path("odo.tum"), np.array([20.0, 21.0]), _poses(np.zeros((2, 3)), yaw_to_quaternion(np.zeros(2))))
+    with pytest.raises(SequenceFormatError, match=r"bag: no scan lies within the time range of both the reference \(ref\.tum\) and the odometry \(odo\.tum\)"):
+        _ListReader(Path("bag"), odometry, 0.01, 0.0).poses()

@@ -1,0 +1,134 @@
+"""Training: batches from reference poses, the losses, a trained model beating the untrained one, the rule."""
+
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from qcsa.config import KeyframeConfig
+from qcsa.descriptors.learned.training import (
+    Places,
+    QuadrupletTraining,
+    SmoothApTraining,
+    place_batch,
+    train,
+    triplet_batch,
+    triplet_loss,
+    truncated_smooth_ap_loss,
+)
+from qcsa.descriptors.registry import build_descriptor
+from qcsa.io import load_sequence, planar_poses
+from qcsa.scores import retrieval_quality, score_matrix, top_m
+from qcsa.sim.generate import simulate_sequence
+from tests.conftest import ROOT
+from tests.synthetic_scans import default_params
+from tests.test_sim_world import tiny_simulation
+
+COMMON = dict(steps=1, seed=0, learning_rate=1e-3, weight_decay=0.0, positive_m=1.0, negative_m=3.0)
+QUAD = QuadrupletTraining(**COMMON, positives=2, negatives=3, margin=0.5, second_margin=0.3)
+SMOOTH_AP = SmoothApTraining(**COMMON, places=3, scans_per_place=2, positives_per_query=4, tau=0.01)
+LINE = Places(np.column_stack([np.arange(0.0, 30.0, 0.5), np.zeros(60)]))  # keyframes every 0.5 m on a line
+
+
+def test_triplet_batches_respect_the_radii():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        batch = triplet_batch(LINE, QUAD, rng)
+        assert len(batch) == 1 + 2 + 3 + 1
+        distance = LINE.distance[batch[0]]
+        assert (distance[batch[1:3]] <= 1.0).all() and (batch[1:3] != batch[0]).all()
+        assert (distance[batch[3:]] > 3.0).all()
+        assert (LINE.distance[batch[-1], batch[3:6]] > 3.0).all()  # the other negative: far from the negatives
+
+
+def test_place_batches_are_far_apart_places_of_mutual_positives():
+    batch = place_batch(LINE, SMOOTH_AP, np.random.default_rng(1)).reshape(3, 2)
+    anchors = batch[:, 0]
+    assert (LINE.distance[np.ix_(anchors, anchors)][~np.eye(3, dtype=bool)] > 3.0).all()
+    assert (LINE.distance[batch[:, 0], batch[:, 1]] <= 1.0).all()
+
+
+def test_triplet_and_quadruplet_loss_by_hand():
+    # query 0; positives at squared distance 0.04 and 0.25 (hardest); negatives 1, 4, 0.09; other negative.
+    e = torch.tensor([[0.0, 0.0], [0.2, 0.0], [0.0, 0.5], [1.0, 0.0], [0.0, 2.0], [0.3, 0.0], [1.0, 1.0]])
+    cfg = QuadrupletTraining(**COMMON, positives=2, negatives=3, margin=0.5, second_margin=0.3)
+    first = max(0, 0.5 + 0.25 - 1) + max(0, 0.5 + 0.25 - 4) + (0.5 + 0.25 - 0.09)
+    # negatives to the other negative (1, 1): squared distances 1, 2, 1.49
+    second = max(0, 0.3 + 0.25 - 1) + max(0, 0.3 + 0.25 - 2) + max(0, 0.3 + 0.25 - 1.49)
+    assert triplet_loss(e, cfg).item() == pytest.approx(first + second)
+
+
+def test_truncated_smooth_ap_by_hand():
+    positive = torch.tensor([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], dtype=torch.bool)
+    negative = ~positive & ~torch.eye(4, dtype=torch.bool)
+    good = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    # Each anchor's positive ties one negative (step 0.5) and trails the other (step 1): AP = 1 / 2.5.
+    bad = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]])
+    assert truncated_smooth_ap_loss(good, positive, negative, SMOOTH_AP).item() == pytest.approx(0.0, abs=1e-6)
+    assert truncated_smooth_ap_loss(bad, positive, negative, SMOOTH_AP).item() == pytest.approx(1 - 1 / 2.5, abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def tiny_sequences(tmp_path_factory):
+    """A training route in another world and a held-out route of the evaluation world (32x256 LiDAR)."""
+    folder = tmp_path_factory.mktemp("learned")
+    sim = tiny_simulation(routes={"train": {"seed": 31, "length_m": 80.0}, "held": {"seed": 32, "length_m": 80.0}})
+    keyframes = KeyframeConfig(min_translation_m=0.5, min_rotation_deg=20.0)
+    simulate_sequence(sim, keyframes, "train", sim.world.seed + 1000, folder / "train", progress=False)
+    simulate_sequence(sim, keyframes, "held", sim.world.seed, folder / "held", progress=False)
+    return load_sequence(folder / "train"), load_sequence(folder / "held")
+
+
+def recall_at_1(descriptor, sequence):
+    descriptors, _ = descriptor.extract((sequence.scans.load(k) for k in range(len(sequence))), threads=2)
+    scores, _ = score_matrix(descriptor, descriptors, 25)
+    top1 = top_m(scores, 1)[0][:, 0]
+    quality = retrieval_quality(planar_poses(sequence.keyframes, "ref")[:, :2], top1, 25, 1.0, 5.0)
+    assert quality.revisit_queries > 30
+    return quality.recall_at_1
+
+
+def test_a_trained_overlap_transformer_beats_the_untrained_one_on_a_held_out_sequence(tiny_sequences):
+    training, held_out = tiny_sequences
+    # The tiny LiDAR's 32 beams on 32 rows, 32 columns; the default training apart from the budget.
+    params = default_params("overlap_transformer") | {"height": 32, "width": 32, "batch_size": 64}
+    params["training"] |= {"steps": 40, "positives": 4, "negatives": 4}
+    descriptor = build_descriptor("overlap_transformer", params)
+    descriptor.initialise(params["training"]["seed"])
+    untrained = recall_at_1(descriptor, held_out)
+    scans = [lambda k=k: training.scans.load(k) for k in range(len(training))]
+    result = train(descriptor, scans, planar_poses(training.keyframes, "ref")[:, :2], threads=2, progress=False)
+    assert len(result.losses) == 40
+    assert descriptor.origin.text == "untrained (seed 0)"  # train() starts from the same seeded weights
+    trained = recall_at_1(descriptor, held_out)
+    assert trained > untrained, (untrained, trained)
+
+
+def dry_run(workdir, *config):
+    command = [
+        sys.executable, "-m", "snakemake", "-n", "-j1",
+        "--snakefile", str(ROOT / "Snakefile"),
+        "--directory", str(workdir),
+        "--configfile", str(ROOT / "config" / "test.yaml"),
+        *config,
+        "--", "results/library_test/descriptors/overlap_transformer/t01.npy",
+    ]  # fmt: skip
+    return subprocess.run(command, capture_output=True, text=True, timeout=300, env=dict(os.environ))
+
+
+@pytest.mark.workflow
+def test_the_training_rule_is_scheduled_only_without_weights(tmp_path):
+    trained = dry_run(tmp_path)
+    assert trained.returncode == 0, trained.stderr[-2000:]
+    assert re.search(r"^train_descriptor\s+1$", trained.stdout, re.MULTILINE), trained.stdout[-2000:]
+    assert "models/overlap_transformer.pt" in trained.stdout
+    released = tmp_path / "pretrained_overlap_transformer.pth.tar"
+    released.write_bytes(b"a released file (not read by a dry run)")
+    given = dry_run(tmp_path, "--config", f"descriptors={{overlap_transformer: {{params: {{weights: {released}}}}}}}")
+    assert given.returncode == 0, given.stderr[-2000:]
+    assert re.search(r"^extract_descriptors\s+1$", given.stdout, re.MULTILINE), given.stdout[-2000:]
+    assert "train_descriptor" not in given.stdout
