@@ -514,7 +514,7 @@ gate:
   fitness_min: 0.7
   # ... and inlier RMSE at most this, metres.
   rmse_max_m: 0.15
-  # Voxel size of the registered clouds, metres. 0.25 m / 1.0 m passes 79 % of true and 18 % of false Top1 pairs on lib01-05 (paper: 94 % / 13 %) at 23 ms/pair; 0.1 / 1.0: 96 % / 46 %, 92 ms; 0.1 / 0.5: 100 % / 88 %, 72 ms.
+  # Voxel size of the registered clouds, metres. On lib01-05 0.25 m / 1.0 m passes 86 % of true and 14 % of false ScanContext++ Top1 pairs (RING++: 74 % / 12 %; paper: 94 % / 13 %), most passing false pairs being right-place revisits with correct poses; smaller voxels pass more look-alike pairs (0.15 m: 57 %, 0.1 m: 80 % in a look-alike test set).
   voxel_m: 0.25
   # Maximum correspondence distance, metres (with 0.5 m the RMSE cap never binds and look-alike aisles pass).
   max_correspondence_m: 1.0

@@ -9,7 +9,7 @@ from script_logging import log_to_rule_log
 
 from qcsa.io import planar_poses, read_keyframes
 from qcsa.report.retrieval import RETRIEVAL_COLUMNS, retrieval_row, retrieval_summary
-from qcsa.report.tables import write_table
+from qcsa.report.tables import escape_latex, write_table
 from qcsa.scores import ScoreFile
 
 log = log_to_rule_log(snakemake)
@@ -17,10 +17,12 @@ inputs, params = snakemake.input, snakemake.params
 positions = {
     seq: planar_poses(read_keyframes(path), "ref")[:, :2] for seq, path in zip(params.sequences, inputs.keyframes)
 }
-rows = []
+rows, weights = [], {}
 # Inputs are expanded with the descriptor outermost, then the sequence.
 for i, (descriptor, seq) in enumerate(itertools.product(params.descriptors, params.sequences)):
     extract = json.loads(Path(inputs.extract_timing[i]).read_text())
+    if extract.get("weights"):
+        weights.setdefault(descriptor, extract["weights"])
     score = json.loads(Path(inputs.score_timing[i]).read_text())
     score_file = ScoreFile.load(inputs.scores[i])
     if (score_file.descriptor, score_file.query_seq) != (descriptor, seq):
@@ -50,6 +52,7 @@ write_table(
         f"Far top-1: share of those queries whose top-1 lies more than {params.wrong_far_m:g}\\,m away. "
         "Extract: descriptor time per scan; Scores: time of the full score matrix "
         "(All: rates pooled over queries, mean extraction time, total score time)."
+        + "".join(f" Weights of {escape_latex(d)}: {escape_latex(w)}." for d, w in weights.items())
     ),
     label="tab:retrieval",
     footer_rows=summary,
