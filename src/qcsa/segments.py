@@ -136,7 +136,7 @@ class BestSegments:
         if unknown:
             raise ValueError(f"unknown representative roles {unknown}; known: {list(REPRESENTATIVE_POSITIONS)}")
         anchors = np.flatnonzero(self.has_segment)
-        s_axis = np.array([paths.directions.index(int(d)) for d in self.direction[anchors]], dtype=np.int64)
+        s_axis = np.argmax(self.direction[anchors][:, None] == np.asarray(paths.directions)[None, :], axis=1)
         positions = np.stack([REPRESENTATIVE_POSITIONS[role](self.horizon[anchors]) for role in roles], axis=1)
         m = self.rank[anchors][:, None]
         anchor = np.broadcast_to(anchors[:, None], positions.shape)
