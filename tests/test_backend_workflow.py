@@ -3,7 +3,7 @@
 The second part adds a policy through a scratch Snakefile that includes the
 repository's: its proposals are the Top1 pairs plus the rank-2 candidate of
 every tenth query, so re-running the gate must register exactly those rank-2
-pairs that Top1 did not already propose, and nothing else.
+pairs that no earlier policy (Top1, QCSA, SeqSLAM) proposed, and nothing else.
 """
 
 import re
@@ -129,11 +129,17 @@ def test_second_policy_registers_only_pairs_never_gated(runs):
     results = workdir / RESULTS
     for (descriptor, seq), (requested, registered, reused) in before["counters"].items():
         assert registered == requested and reused == 0
-    top1 = read_proposals(results / "proposals" / "top1" / f"{SECOND_DESCRIPTOR}.parquet")
-    top2 = read_proposals(results / "proposals" / "top2" / f"{SECOND_DESCRIPTOR}.parquet")
+    proposal_files = (results / "proposals").glob(f"*/{SECOND_DESCRIPTOR}.parquet")
+    tables = {path.parent.name: read_proposals(path) for path in proposal_files}
+    assert {"top1", "qcsa", "seqslam", "top2"} <= set(tables)
+
+    def pairs(policy, seq):
+        table = tables[policy]
+        return set(map(tuple, table.loc[table["seq"] == seq, ["q", "t"]].to_numpy()))
+
     for seq in SEQUENCES:
-        old = set(map(tuple, top1.loc[top1["seq"] == seq, ["q", "t"]].to_numpy()))
-        union = old | set(map(tuple, top2.loc[top2["seq"] == seq, ["q", "t"]].to_numpy()))
+        old = set().union(*(pairs(policy, seq) for policy in tables if policy != "top2"))  # every earlier policy
+        union = old | pairs("top2", seq)
         requested, registered, reused = after["counters"][SECOND_DESCRIPTOR, seq]
         assert (requested, registered, reused) == (len(union), len(union - old), len(old))
         cache = read_gate_table(next((results / "gate_cache" / SECOND_DESCRIPTOR / seq).glob("*.parquet")))
@@ -141,6 +147,6 @@ def test_second_policy_registers_only_pairs_never_gated(runs):
         gated = read_gate_table(results / "gate" / SECOND_DESCRIPTOR / f"{seq}.parquet")
         assert set(map(tuple, gated[["q", "t"]].to_numpy())) == union
     assert any(registered > 0 for _, registered, _ in after["counters"].values())
-    # Top1's rows come back unchanged (same transforms, same runtime): they were not registered again.
+    # The earlier rows come back unchanged (same transforms, same runtime): they were not registered again.
     for old, new in zip(before["gate"], after["gate"], strict=True):
         pd.testing.assert_frame_equal(lookup(new, old[["q", "t"]].to_numpy()), old)
