@@ -15,6 +15,17 @@ def default_config() -> dict:
     return yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
 
 
+@pytest.fixture()
+def one_torch_thread():
+    """One torch thread for the test: multi-threaded sparse scatter kernels stall on a busy 2-core machine."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def run_snakemake(workdir, *args, snakefile=ROOT / "Snakefile", timeout=1200):
     """``snakemake -j2`` in ``workdir`` on config/test.yaml (given last: --configfile takes several values)."""
     command = [

@@ -14,14 +14,7 @@ from tests.synthetic_scans import pillars
 CS = [20, 20, 40, 81, 163, 163, 81, 61, 61]
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on the shared 2-core machine multi-threaded scatter kernels stall."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _bn(prefix: str, c: int) -> dict:

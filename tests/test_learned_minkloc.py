@@ -16,13 +16,7 @@ DOWN_WIDTHS = [64, 64, 128, 64]  # width entering each level (kept by its k2 s2 
 ECA_KERNEL = {32: 3, 64: 3, 128: 5}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on the shared 2-core machine multi-threaded scatter kernels stall."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _bn(prefix: str, c: int) -> dict:

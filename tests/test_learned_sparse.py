@@ -20,14 +20,7 @@ from qcsa.descriptors.learned.sparse import (
 ORDERS = ("torchsparse", "minkowski")
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on the shared 2-core machine multi-threaded scatter kernels stall."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def spec_offsets(k: int, order: str) -> list[tuple[int, int, int]]:
