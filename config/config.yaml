@@ -546,6 +546,20 @@ seqslam:
   uniqueness_window: 10
 
 # Sensitivity sweeps (Table III), one parameter at a time around the main point.
+# Diagnostics beside the paper's metrics (its P/R/FA definitions are unchanged): which factors harm the
+# graph, where admissions come from and what decides the worst ATE.
+diagnostics:
+  # A factor is harmful when its measurement is off the reference relative pose by at least this, metres ...
+  harmful_error_m: 1.0
+  # ... or at least this, degrees.
+  harmful_error_deg: 10.0
+  # A false factor within this distance of a true place (reference positions of q and t), metres, is a near miss.
+  near_miss_m: 2.0
+  # ATE attribution: the ATE with the k factors of largest measurement error removed, for each k.
+  removal_counts: [1, 3, 10]
+  # ATE attribution: the optimiser's evaluation budget for the "run to convergence" ATE.
+  converged_max_evaluations: 1000
+
 sweeps:
   # Values of delta.
   delta: [0.20, 0.25, 0.30, 0.35, 0.40]

@@ -403,6 +403,16 @@ class SeqSlamConfig(Section):
         return self
 
 
+class DiagnosticsConfig(Section):
+    """Thresholds of the diagnostics beside the paper's metrics (harmful factors, funnel, ATE attribution)."""
+
+    harmful_error_m: PositiveFloat
+    harmful_error_deg: PositiveFloat
+    near_miss_m: PositiveFloat
+    removal_counts: Annotated[list[PositiveInt], Field(min_length=1)]
+    converged_max_evaluations: PositiveInt
+
+
 class SweepsConfig(Section):
     delta: list[Annotated[float, Field(gt=0, lt=1)]]
     horizon: list[Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]]
@@ -428,6 +438,7 @@ class PipelineConfig(Section):
     gate: GateConfig
     pgo: PgoConfig
     seqslam: SeqSlamConfig
+    diagnostics: DiagnosticsConfig
     sweeps: SweepsConfig
 
     @model_validator(mode="after")
