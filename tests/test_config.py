@@ -45,7 +45,9 @@ def test_string_overrides_are_typed(default_config):
         (("simulation", "lidar", "beams"), 0, r"simulation\.lidar\.beams': Input should be greater than 0"),
         (("qcsa", "representatives"), ["first", "centre"], r"qcsa\.representatives\.1'"),
         (("gate", "backend"), "icp", r"gate\.backend': Input should be 'small_gicp' or 'open3d'"),
-        (("qcsa", "horizon"), [9, 5], r"qcsa': Value error, horizon must be \[n_min, n_max\]"),
+        (("qcsa", "horizon"), [9, 5], r"qcsa\.horizon': Value error, horizon must be \[n_min, n_max\]"),
+        (("sweeps", "horizon"), [[7, 5]], r"sweeps\.horizon\.0': Value error, horizon must be \[n_min, n_max\]"),
+        (("qcsa", "llr_clip"), [2.0, -2.0], r"qcsa\.llr_clip': Value error, llr_clip must be"),
     ],
 )
 def test_bad_values_name_the_key(default_config, path, value, message):
@@ -55,6 +57,13 @@ def test_bad_values_name_the_key(default_config, path, value, message):
     node[path[-1]] = value
     with pytest.raises(ConfigError, match=message):
         validate_config(default_config)
+
+
+def test_a_section_error_names_the_section_without_dumping_it(default_config):
+    default_config["llr_tests"]["reject_llr"] = 1.0
+    with pytest.raises(ConfigError, match=r"config key 'llr_tests': Value error, llr_tests needs") as error:
+        validate_config(default_config)
+    assert "pair_quantile_gamma" not in str(error.value)
 
 
 def test_unknown_and_missing_keys(default_config):

@@ -340,9 +340,19 @@ class DescriptorEntry(Section):
 # --------------------------------------------------------------------------- method and back end
 
 
+def _horizon(horizon: list[int]) -> list[int]:
+    if horizon[0] > horizon[1]:
+        raise ValueError("horizon must be [n_min, n_max] with n_min <= n_max")
+    return horizon
+
+
+#: A segment horizon [n_min, n_max] in keyframes; the main value and every sweep value obey the same rule.
+Horizon = Annotated[list[PositiveInt], Field(min_length=2, max_length=2), AfterValidator(_horizon)]
+
+
 class QcsaConfig(Section):
     delta: Annotated[float, Field(gt=0, lt=1)]
-    horizon: Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]
+    horizon: Horizon
     directions: Annotated[list[Literal[1, -1]], Field(min_length=1)]
     llr_clip: Annotated[list[float], Field(min_length=2, max_length=2)]
     representatives: Annotated[list[Literal["first", "middle", "last"]], Field(min_length=1)]
@@ -351,13 +361,12 @@ class QcsaConfig(Section):
     kde_min_samples: Annotated[int, Field(ge=2)]
     kde_min_bandwidth_fraction: Annotated[float, Field(gt=0, lt=1)]
 
-    @model_validator(mode="after")
-    def _bounds(self) -> "QcsaConfig":
-        if self.horizon[0] > self.horizon[1]:
-            raise ValueError("horizon must be [n_min, n_max] with n_min <= n_max")
-        if self.llr_clip[0] >= self.llr_clip[1]:
+    @field_validator("llr_clip")
+    @classmethod
+    def _clip(cls, llr_clip: list[float]) -> list[float]:
+        if llr_clip[0] >= llr_clip[1]:
             raise ValueError("llr_clip must be [low, high] with low < high")
-        return self
+        return llr_clip
 
 
 class LlrTestConfig(Section):
@@ -415,7 +424,7 @@ class DiagnosticsConfig(Section):
 
 class SweepsConfig(Section):
     delta: list[Annotated[float, Field(gt=0, lt=1)]]
-    horizon: list[Annotated[list[PositiveInt], Field(min_length=2, max_length=2)]]
+    horizon: list[Horizon]
 
 
 # --------------------------------------------------------------------------- the whole pipeline
@@ -483,7 +492,10 @@ def _format_error(error: dict[str, Any]) -> str:
         return f"config key '{path}': unknown key (check the spelling against config/config.yaml)"
     if error["type"] == "missing":
         return f"config key '{path}': missing (every key of config/config.yaml is required)"
-    return f"config key '{path}': {error['msg']} (got {error['input']!r})"
+    value = error["input"]
+    if isinstance(value, dict):  # a whole section: the message names what is wrong in it
+        return f"config key '{path}': {error['msg']}"
+    return f"config key '{path}': {error['msg']} (got {value!r})"
 
 
 def validate_config(raw: dict[str, Any]) -> PipelineConfig:
