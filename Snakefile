@@ -24,17 +24,20 @@ min_version("9.0")
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
+# Shared paths, helpers and policy lists first, then one file per stage in pipeline order.
 include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
 include: "workflow/rules/labels.smk"
-include: "workflow/rules/tables.smk"
 include: "workflow/rules/descriptors.smk"
 include: "workflow/rules/calibration.smk"
 include: "workflow/rules/admission.smk"
 include: "workflow/rules/gate.smk"
 include: "workflow/rules/pgo.smk"
-include: "workflow/rules/sweeps.smk"
-include: "workflow/rules/same_budget.smk"
+include: "workflow/rules/tables.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/claims.smk"
+include: "workflow/rules/ate_attribution.smk"
+include: "workflow/rules/admission_diagnostics.smk"
 
 
 rule all:
@@ -51,3 +54,11 @@ rule all:
         rules.qcs_sensitivity_table.output,
         rules.qcs_ablation_table.output,
         rules.same_budget.output,
+        rules.claims_table.output,
+        rules.ate_attribution_table.output,
+        rules.calibration_validity.output,
+        rules.admission_funnel.output,
+
+
+localrules:
+    all,

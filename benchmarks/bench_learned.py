@@ -21,7 +21,7 @@ import yaml
 
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.io import load_sequence
+from qcsa.io.sequence import load_sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = "scan_context_pp"

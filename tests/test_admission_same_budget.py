@@ -6,7 +6,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from qcsa.admission.evaluation import MeasurementCheck, pooled_metrics
 from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet
 from qcsa.admission.same_budget import (
     SPARSE_TOP1_RULES,
@@ -17,7 +16,7 @@ from qcsa.admission.same_budget import (
     seqslam_cut,
     sparse_top1,
 )
-from qcsa.metrics import FactorCounts
+from qcsa.metrics import FactorCounts, MeasurementCheck, MetricsRecord
 from qcsa.report.lib_sparse import lib_sparse_rows
 from qcsa.report.same_budget import (
     SAME_BUDGET_COLUMNS,
@@ -29,6 +28,7 @@ from qcsa.report.same_budget import (
     same_budget_rows,
 )
 from qcsa.report.tables import write_table
+from tests.metric_records import record
 
 SEQUENCES = ["b", "a", "c"]  # deliberately not alphabetical: ties follow this order
 
@@ -152,22 +152,24 @@ def test_seqslam_cut_ranks_by_seqslam_score_and_refuses_bad_input():
 # --------------------------------------------------------------------------- Table IV
 
 
-def metrics_of(n_factors: int, tp: int, fp: int, ate: list[float], gate_evaluations: int = 200) -> dict:
+def metrics_of(policy: str, descriptor: str, n_factors: int, tp: int, fp: int, ate: list[float],
+               gate_evaluations: int = 200) -> MetricsRecord:  # fmt: skip
     counts = FactorCounts(n_factors, tp, fp, n_positive=50, n_query_groups=200, n_gate_evaluations=gate_evaluations)
-    return {"sequences": {}, "pooled": pooled_metrics([counts], [MeasurementCheck(tp, 0)], ate)}
+    return record(policy, descriptor, counts, MeasurementCheck(tp, 0), ate)
 
 
-def table_inputs(seqslam_factors: int = 10) -> tuple[dict, dict]:
+def table_inputs(seqslam_factors: int = 10) -> tuple[dict, MetricsRecord]:
     metrics = {}
     for descriptor, budget in (("d1", 10), ("d2", 6)):
-        metrics[("top1_score", descriptor)] = metrics_of(budget, 4, 6, [0.5, 2.0])
-        metrics[("top1_fitness", descriptor)] = metrics_of(budget, 8, 2, [0.6, 3.0])
-        metrics[("top1_run_balanced", descriptor)] = metrics_of(budget, 6, 4, [0.5, 2.5])
-        metrics[("seqslam", descriptor)] = metrics_of(
-            min(budget, seqslam_factors) if descriptor == "d1" else budget, 4, 5, [0.3, 0.9], 150
+        metrics[("top1_score", descriptor)] = metrics_of("top1_score", descriptor, budget, 4, 6, [0.5, 2.0])
+        metrics[("top1_fitness", descriptor)] = metrics_of("top1_fitness", descriptor, budget, 8, 2, [0.6, 3.0])
+        metrics[("top1_run_balanced", descriptor)] = metrics_of(
+            "top1_run_balanced", descriptor, budget, 6, 4, [0.5, 2.5]
         )
-        metrics[("qcsa", descriptor)] = metrics_of(budget, 7, 3, [0.2, 0.7], 90)
-    return metrics, {"sequences": {}, "pooled": {"ate_mean_m": 0.6, "ate_max_m": 2.2}}
+        seqslam_budget = min(budget, seqslam_factors) if descriptor == "d1" else budget
+        metrics[("seqslam", descriptor)] = metrics_of("seqslam", descriptor, seqslam_budget, 4, 5, [0.3, 0.9], 150)
+        metrics[("qcsa", descriptor)] = metrics_of("qcsa", descriptor, budget, 7, 3, [0.2, 0.7], 90)
+    return metrics, record("odometry", None, None, None, [0.2, 0.2, 0.0, 2.2, 0.4, 0.6])
 
 
 POLICIES = ["top1_score", "top1_fitness", "top1_run_balanced", "seqslam", "qcsa"]
@@ -175,7 +177,7 @@ POLICIES = ["top1_score", "top1_fitness", "top1_run_balanced", "seqslam", "qcsa"
 
 def test_table_rows_pool_counts_over_families_like_table_one():
     metrics, odometry = table_inputs()
-    descriptor_rows = lib_sparse_rows(metrics, odometry)
+    descriptor_rows = lib_sparse_rows(list(metrics.values()), odometry)
     assert descriptor_budgets(descriptor_rows) == {"d1": 10, "d2": 6}
     assert budget_shortfalls(descriptor_rows, POLICIES) == []
     rows = same_budget_rows(descriptor_rows, POLICIES)
@@ -185,7 +187,7 @@ def test_table_rows_pool_counts_over_families_like_table_one():
     ]  # fmt: skip
     odometry_row, fitness, seqslam, qcsa = rows.iloc[0], rows.iloc[2], rows.iloc[4], rows.iloc[5]
     assert odometry_row["gicp_q"] == 0.0 and odometry_row["factors"] == 0 and np.isnan(odometry_row["P"])
-    assert (odometry_row["ate_mean"], odometry_row["ate_max"]) == (0.6, 2.2)
+    assert (odometry_row["ate_mean"], odometry_row["ate_max"]) == (pytest.approx(0.6), 2.2)
     assert (rows["factors"].iloc[1:] == 16).all() and (rows["budget"].iloc[1:] == 16).all()
     assert fitness["P"] == pytest.approx(16 / 20) and fitness["FA_1k"] == pytest.approx(1000 * 4 / 400)
     assert seqslam["gicp_q"] == pytest.approx(300 / 400) and qcsa["gicp_q"] == pytest.approx(180 / 400)
@@ -195,7 +197,7 @@ def test_table_rows_pool_counts_over_families_like_table_one():
 
 def test_table_lists_shortfalls_refuses_excess_and_writes_outputs(tmp_path):
     metrics, odometry = table_inputs(seqslam_factors=7)
-    descriptor_rows = lib_sparse_rows(metrics, odometry)
+    descriptor_rows = lib_sparse_rows(list(metrics.values()), odometry)
     shortfalls = budget_shortfalls(descriptor_rows, POLICIES)
     assert [(s.policy, s.descriptor, s.factors, s.budget) for s in shortfalls] == [("seqslam", "d1", 7, 10)]
     caption = same_budget_caption(descriptor_budgets(descriptor_rows), shortfalls, 0.3, {"d1": "Desc_1"})
@@ -210,9 +212,9 @@ def test_table_lists_shortfalls_refuses_excess_and_writes_outputs(tmp_path):
     assert pd.read_csv(csv)["method"].tolist() == rows["method"].tolist()
     plot_same_budget_ate_max(rows, descriptor_rows, png)
     assert png.stat().st_size > 1000
-    metrics[("top1_score", "d2")] = metrics_of(7, 4, 6, [0.5, 2.0])
+    metrics[("top1_score", "d2")] = metrics_of("top1_score", "d2", 7, 4, 6, [0.5, 2.0])
     with pytest.raises(ValueError, match="exceed the budget"):
-        budget_shortfalls(lib_sparse_rows(metrics, odometry), POLICIES)
+        budget_shortfalls(lib_sparse_rows(list(metrics.values()), odometry), POLICIES)
     del metrics[("qcsa", "d1")], metrics[("qcsa", "d2")]
     with pytest.raises(ValueError, match="qcsa metrics"):
-        descriptor_budgets(lib_sparse_rows(metrics, odometry))
+        descriptor_budgets(lib_sparse_rows(list(metrics.values()), odometry))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from qcsa.admission.gating import gate_requests
+from qcsa.gate.cache import gate_requests
 from qcsa.admission.proposals import PROPOSAL_COLUMNS
 from qcsa.admission.seqslam import (
     contrast_enhance,

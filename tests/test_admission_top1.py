@@ -6,26 +6,30 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from qcsa.admission.evaluation import (
-    optimise_sequence,
-    pooled_metrics,
-    read_metrics,
-    read_trajectories,
-    sequence_metrics,
-    trajectory_rows,
-    write_metrics,
-    write_trajectories,
-)
-from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, factor_rows, join_gate_results, query_groups
-from qcsa.admission.gating import cache_key, gate_requests, run_gate, scans_digest
+import json
+
+from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, factor_rows, join_gate_results
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_proposals
 from qcsa.admission.storage import TableFormatError
 from qcsa.admission.top1 import top1_proposals, top1_selection
 from qcsa.config import PgoConfig
-from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table, reference_relative_poses
+from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table
+from qcsa.gate.cache import cache_key, gate_requests, run_gate, scans_digest
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import ate_xy_rmse
-from qcsa.poses import se2_integrate
+from qcsa.metrics import (
+    FactorCounts,
+    MeasurementCheck,
+    MetricsRecord,
+    SequenceMetrics,
+    ate_xy_rmse,
+    factor_counts,
+    measurement_check,
+    query_groups,
+    read_metrics,
+    write_metrics,
+)
+from qcsa.pgo_evaluation import optimise_sequence
+from qcsa.poses import reference_relative_poses, se2_integrate
 from qcsa.report.icp_dependence import AUDIT_ROWS, icp_dependence_rows
 from qcsa.report.lib_sparse import (
     EDGES,
@@ -36,6 +40,8 @@ from qcsa.report.lib_sparse import (
     lib_sparse_rows,
 )
 from qcsa.scores import ScoreFile
+from qcsa.trajectory_table import read_trajectories, trajectory_rows, write_trajectories
+from tests.metric_records import ate_values, record
 from tests.test_gate import ListScans, gate_config, library_scene, scan_at
 
 NAN = np.nan
@@ -260,31 +266,35 @@ def test_factor_set_round_trip_keeps_counters(tmp_path, labels):
         FactorSet(factors, counters.iloc[1:]).save(path)
 
 
-def hand_metrics(labels, reference) -> tuple[dict, dict]:
-    """Metrics of two sequences with hand-computed counts (labels and reference shared)."""
-    config = PgoConfig(odometry_sigma=[0.05, 2.0], loop_sigma=[0.1, 5.0], max_evaluations=30)
-    result = optimise_sequence(None, reference, reference, config)
+def hand_metrics(labels, tmp_path) -> tuple[dict, dict, MetricsRecord, MetricsRecord]:
+    """JSON entries of s1 and pooled, the record and its re-read, for two sequences with hand-computed counts."""
     # s1: (6,0)->(3,0) TP, (7,1)->(3,0) the same TP, (9,3)->(4,1) TP with a 180 deg measurement,
     # (8,4)->(4,2) FP. s2: (8,4) and (9,5) both on the FP pair (4,2).
     s1_pairs, s1_positive = [[6, 0], [7, 1], [9, 3], [8, 4]], [True, True, True, False]
     s1 = factor_frame("s1", s1_pairs, s1_positive, [0.1, 0.49, 0.1, 9.0], [2.0, 12.0, 179.0, 0.0])
     s2 = factor_frame("s2", [[8, 4], [9, 5]], [False, False], [9.0, 9.0], [0.0, 0.0])
-    entries = [
-        sequence_metrics(factors, counters, labels, reference, result, max_error_m=0.5, max_error_deg=12.0)
-        for factors, counters in ((s1, (8, 8)), (s2, (2, 3)))
-    ]
-    return entries[0][2], pooled_metrics([e[0] for e in entries], [e[1] for e in entries], [0.2, 0.4])
+    entries = {}
+    for seq, factors, (groups, evaluations), ate in (("s1", s1, (8, 8), 0.2), ("s2", s2, (2, 3), 0.4)):
+        pairs = factors[["q", "t"]].to_numpy(dtype=np.int64)
+        counts = factor_counts(labels, pairs, n_query_groups=groups, n_gate_evaluations=evaluations)
+        check = measurement_check(factors["reference_positive"], factors["error_m"], factors["error_deg"], 0.5, 12.0)
+        entries[seq] = SequenceMetrics(counts, check, ate_m=ate, max_error_m=ate)
+    written = MetricsRecord("top1", "toy", entries)
+    write_metrics(written, tmp_path / "m.json")
+    document = json.loads((tmp_path / "m.json").read_text())
+    assert (document["policy"], document["descriptor"]) == ("top1", "toy")
+    return document["sequences"]["s1"], document["pooled"], written, read_metrics(tmp_path / "m.json")
 
 
-def test_metrics_hand_computed(labels):
-    reference = np.column_stack([np.arange(10.0), np.zeros(10), np.zeros(10)])
-    s1, pooled = hand_metrics(labels, reference)
+def test_metrics_hand_computed(labels, tmp_path):
+    s1, pooled, written, read = hand_metrics(labels, tmp_path)
+    assert read == written  # the file holds the whole record
     assert (s1["n_factors"], s1["tp"], s1["fp"], s1["n_positive"]) == (4, 2, 1, 2)
     assert s1["precision"] == pytest.approx(2 / 3) and s1["recall"] == pytest.approx(1.0)
     assert s1["fa_per_1k"] == pytest.approx(1000 / 8) and s1["gicp_per_query"] == pytest.approx(1.0)
     # 0.49 m / 12.0 deg is within the loop tolerance; the 179 deg one is wrong.
     assert (s1["true_factors"], s1["wrong_measurements"]) == (3, 1)
-    assert s1["ate_m"] == pytest.approx(0.0, abs=1e-9)  # odometry = reference here
+    assert s1["ate_m"] == 0.2
     # Pooled: TP 2, FP 2 (the FP pair of s1 and s2 count once per sequence), positives 2 + 2,
     # 10 query groups, 11 gate evaluations.
     assert (pooled["tp"], pooled["fp"], pooled["n_positive"], pooled["n_factors"]) == (2, 2, 4, 6)
@@ -294,25 +304,28 @@ def test_metrics_hand_computed(labels):
     assert (pooled["ate_mean_m"], pooled["ate_max_m"]) == (pytest.approx(0.3), pytest.approx(0.4))
 
 
-def metrics_file(tp, fp, n_factors, n_positive, queries, ate_mean, ate_max, true_factors=0, wrong=0) -> dict:
-    pooled = {
-        "n_factors": n_factors, "tp": tp, "fp": fp, "n_positive": n_positive, "n_query_groups": queries,
-        "n_gate_evaluations": queries, "true_factors": true_factors, "wrong_measurements": wrong,
-        "ate_mean_m": ate_mean, "ate_max_m": ate_max,
-    }  # fmt: skip
-    return {"sequences": {}, "pooled": pooled}
+def test_undefined_rates_are_stored_as_null(tmp_path):
+    empty = SequenceMetrics(FactorCounts(0, 0, 0, 3, 10, 0), MeasurementCheck(0, 0), ate_m=0.5, max_error_m=0.9)
+    write_metrics(MetricsRecord("top1", "toy", {"s1": empty}), tmp_path / "m.json")
+    document = json.loads((tmp_path / "m.json").read_text())
+    assert document["pooled"]["precision"] is None and document["sequences"]["s1"]["wrong_measurement_share"] is None
+    assert read_metrics(tmp_path / "m.json").sequences["s1"] == empty
 
 
-def test_lib_sparse_aggregate_and_a_second_policy_block(tmp_path):
-    metrics = {
-        ("top1", "lidar_iris"): metrics_file(30, 10, 45, 100, 400, 0.2, 0.5, 40, 4),
-        ("top1", "ring_pp"): metrics_file(20, 40, 70, 100, 600, 0.4, 1.1, 25, 0),
-        ("other", "lidar_iris"): metrics_file(9, 1, 10, 100, 400, 0.3, 0.6),
-        ("other", "ring_pp"): metrics_file(0, 0, 0, 100, 600, 0.5, 0.9),
-    }
-    write_metrics({"sequences": {}, "pooled": {"precision": float("nan"), "tp": 0}}, tmp_path / "m.json")
-    assert read_metrics(tmp_path / "m.json")["pooled"] == {"precision": None, "tp": 0}  # NaN is stored as null
-    odometry = {"sequences": {}, "pooled": {"ate_mean_m": 0.58, "ate_max_m": 2.1}}
+def metrics_file(policy, descriptor, tp, fp, n_factors, n_positive, queries, ate_mean, ate_max, true_factors=0,
+                 wrong=0) -> MetricsRecord:  # fmt: skip
+    counts = FactorCounts(n_factors, tp, fp, n_positive, queries, queries)
+    return record(policy, descriptor, counts, MeasurementCheck(true_factors, wrong), ate_values(ate_mean, ate_max))
+
+
+def test_lib_sparse_aggregate_and_a_second_policy_block():
+    metrics = [
+        metrics_file("top1", "lidar_iris", 30, 10, 45, 100, 400, 0.2, 0.5, 40, 4),
+        metrics_file("top1", "ring_pp", 20, 40, 70, 100, 600, 0.4, 1.1, 25, 0),
+        metrics_file("other", "lidar_iris", 9, 1, 10, 100, 400, 0.3, 0.6),
+        metrics_file("other", "ring_pp", 0, 0, 0, 100, 600, 0.5, 0.9),
+    ]
+    odometry = record("odometry", None, None, None, ate_values(0.58, 2.1))
     rows = lib_sparse_rows(metrics, odometry)
     aggregate = rows[(rows["descriptor"] == "Aggregate") & (rows["policy"] == "top1")].iloc[0]
     assert (aggregate["edges"], aggregate["tp"], aggregate["fp"]) == (115, 50, 50)
@@ -323,7 +336,8 @@ def test_lib_sparse_aggregate_and_a_second_policy_block(tmp_path):
     other = rows[(rows["descriptor"] == "ring_pp") & (rows["policy"] == "other")].iloc[0]
     assert np.isnan(other["P"])  # no admissions
     odometry_row = rows[rows["policy"] == "odometry"].iloc[0]
-    assert (odometry_row["descriptor"], odometry_row["ate_mean"], odometry_row["ate_max"]) == ("Aggregate", 0.58, 2.1)
+    assert odometry_row["descriptor"] == "Aggregate"
+    assert (odometry_row["ate_mean"], odometry_row["ate_max"]) == (pytest.approx(0.58), 2.1)
 
     blocks = [PolicyBlock("other", "Other", (EDGES, PRECISION)), POLICY_BLOCKS["top1"]]
     tex = lib_sparse_latex(rows, blocks, ["lidar_iris", "ring_pp"], "caption", "tab:lib_sparse")
@@ -338,12 +352,12 @@ def test_lib_sparse_aggregate_and_a_second_policy_block(tmp_path):
 def test_icp_dependence_rows_sum_over_descriptors():
     metrics = {
         "top1_gate_off": [
-            metrics_file(40, 360, 420, 100, 400, 1.0, 2.0),
-            metrics_file(30, 570, 600, 100, 600, 1.0, 2.0),
+            metrics_file("top1_gate_off", "d1", 40, 360, 420, 100, 400, 1.0, 2.0),
+            metrics_file("top1_gate_off", "d2", 30, 570, 600, 100, 600, 1.0, 2.0),
         ],
         "top1": [
-            metrics_file(30, 10, 45, 100, 400, 0.2, 0.5, 40, 4),
-            metrics_file(20, 40, 70, 100, 600, 0.4, 1.1, 25, 1),
+            metrics_file("top1", "d1", 30, 10, 45, 100, 400, 0.2, 0.5, 40, 4),
+            metrics_file("top1", "d2", 20, 40, 70, 100, 600, 0.4, 1.1, 25, 1),
         ],
     }
     rows = icp_dependence_rows([AUDIT_ROWS["top1_gate_off"], AUDIT_ROWS["top1"]], metrics)

@@ -28,7 +28,7 @@ def test_every_configured_builtin_builds(default_config):
         ("tests.plugin_descriptor.RangeHistogram", "unknown descriptor kind"),
         ("no_such_package.module:Thing", r"cannot import module 'no_such_package.module'.*Built-ins: lidar_iris"),
         ("tests.plugin_descriptor:Missing", "has no class 'Missing'"),
-        ("qcsa.io:Sequence", r"must subclass qcsa.descriptors.Descriptor"),
+        ("qcsa.io.sequence:Sequence", r"must subclass qcsa.descriptors.Descriptor"),
         ("tests.plugin_descriptor:Unfinished", "does not implement distances"),
     ],
 )

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
+import typing
+
 import numpy as np
 import open3d as o3d
 import pandas as pd
@@ -9,24 +12,19 @@ import pytest
 from scipy.spatial import cKDTree
 
 from qcsa.config import GateConfig
-from qcsa.gate import (
+from qcsa.gate.cache import cache_key, update_gate_table
+from qcsa.gate.registration import BACKENDS, alignment_quality, gate_pairs, prepare_scan, register
+from qcsa.gate.table import (
     GATE_COLUMNS,
     GateTableError,
-    alignment_quality,
-    gate_pairs,
     gate_transforms,
     lookup,
     passes_gate,
-    prepare_scan,
     read_gate_table,
-    reference_relative_poses,
-    register,
-    relative_pose_error,
-    transform_to_se2,
-    update_gate_table,
     write_gate_table,
 )
-from qcsa.poses import se2_relative
+from qcsa.io.errors import QcsaFormatError
+from qcsa.poses import reference_relative_poses, relative_pose_error, se2_relative, transform_to_se2
 
 SHELF_PERIOD_M = 3.0
 
@@ -235,22 +233,6 @@ def test_passes_gate_is_inclusive_at_the_thresholds():
     np.testing.assert_array_equal(passes_gate(fitness, rmse, config), [True, False, False, True])
 
 
-def test_relative_pose_error_and_se2_projection():
-    reference = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, np.pi - 0.01]])
-    measured = np.array([[1.3, 0.4, np.deg2rad(10.0)], [0.0, 0.0, -np.pi + 0.01]])
-    translation_m, rotation_deg = relative_pose_error(measured, reference)
-    np.testing.assert_allclose(translation_m, [0.5, 0.0], atol=1e-12)
-    np.testing.assert_allclose(rotation_deg, [10.0, np.rad2deg(0.02)], atol=1e-9)
-    transform = np.eye(4)
-    transform[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
-    transform[:3, 3] = [2.0, -1.0, 0.3]
-    np.testing.assert_allclose(transform_to_se2(transform), [2.0, -1.0, np.pi / 2])
-    poses = np.array([[0.0, 0.0, np.pi / 2], [0.0, 1.0, np.pi / 2], [1.0, 0.0, 0.0]])
-    np.testing.assert_allclose(
-        reference_relative_poses(poses, [[0, 1], [2, 0]]), [[1, 0, 0], [-1, 0, np.pi / 2]], atol=1e-12
-    )
-
-
 @pytest.mark.parametrize("backend", ["open3d", "small_gicp"])
 def test_bad_scans_fail_clearly(backend):
     config = gate_config(backend)
@@ -322,3 +304,22 @@ def test_empty_request_gives_an_empty_table(world):
     no_pairs = np.zeros((0, 2), dtype=np.int64)
     table, n_new = update_gate_table(None, ListScans([]), no_pairs, [], gate_config("open3d"), progress=False)
     assert n_new == 0 and len(table) == 0 and list(table.columns) == list(GATE_COLUMNS)
+
+
+def test_cache_key_hashes_the_registration_settings_and_scans():
+    # The key names cache files already on disk: its input string must not change.
+    config = gate_config("small_gicp")
+    expected = hashlib.sha256(b"small_gicp|0.25|1.0|30|scan-digest").hexdigest()[:16]
+    assert cache_key("scan-digest", config) == expected
+    assert cache_key("scan-digest", config.model_copy(update={"fitness_min": 0.5})) == expected  # thresholds: no
+    assert cache_key("scan-digest", gate_config("open3d")) != expected
+
+
+def test_every_configurable_backend_is_implemented():
+    assert set(BACKENDS) == set(typing.get_args(GateConfig.model_fields["backend"].annotation))
+    assert {name: backend.neighbours for name, backend in BACKENDS.items()} == {"small_gicp": 10, "open3d": 20}
+
+
+def test_gate_table_errors_are_format_errors(tmp_path):
+    with pytest.raises(QcsaFormatError, match="absent.parquet: gate table not found"):
+        read_gate_table(tmp_path / "absent.parquet")

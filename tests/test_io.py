@@ -2,20 +2,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from qcsa.io import (
-    Frame,
-    PointCloudWriter,
-    RangeImageWriter,
-    SequenceFormatError,
-    SequenceReader,
-    import_sequence,
-    keyframe_table,
-    load_sequence,
-    open_scans,
-    read_keyframes,
-    select_keyframes,
-    write_keyframes,
-)
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.keyframes import select_keyframes
+from qcsa.io.reader import Frame, SequenceReader, import_sequence
+from qcsa.io.scans import PointCloudWriter, RangeImageWriter, open_scans
+from qcsa.io.sequence import keyframe_table, load_sequence, read_keyframes, write_keyframes
 from qcsa.poses import yaw_to_quaternion
 
 

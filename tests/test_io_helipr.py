@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from qcsa.config import validate_config
-from qcsa.io import HeliprReader, SequenceFormatError
-from qcsa.io.helipr import AEVA_LAST_STAMP_WITHOUT_INTENSITY, SENSOR_RECORDS, record_layout
-from qcsa.io.sources import open_reader, parse_source
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.helipr import AEVA_LAST_STAMP_WITHOUT_INTENSITY, SENSOR_RECORDS, HeliprReader, record_layout
+from qcsa.io.registry import open_reader
+from qcsa.io.sources import parse_source
 from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_tum
 from tests.test_io_kitti import template_config
 

@@ -8,9 +8,12 @@ import yaml
 from scipy.spatial import cKDTree
 
 from qcsa.config import KeyframeConfig, validate_config
-from qcsa.io import KittiReader, SequenceFormatError, Trajectory, load_sequence
-from qcsa.io.sources import import_real_sequence, minimum_keyframes, open_reader, parse_source, stream_settings
-from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_kitti_poses
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.kitti import KittiReader
+from qcsa.io.registry import open_reader
+from qcsa.io.sequence import load_sequence
+from qcsa.io.sources import import_real_sequence, minimum_keyframes, parse_source, stream_settings
+from qcsa.io.trajectory import Trajectory, euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_kitti_poses
 from tests.conftest import ROOT
 
 # Velodyne (x forward, y left, z up) -> camera 0 (x right, y down, z forward), with a lever arm.

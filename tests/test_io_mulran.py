@@ -7,9 +7,11 @@ import pytest
 from scipy.spatial import cKDTree
 
 from qcsa.config import validate_config
-from qcsa.io import MulranReader, SequenceFormatError, Trajectory
-from qcsa.io.sources import open_reader, parse_source
-from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.mulran import MulranReader
+from qcsa.io.registry import open_reader
+from qcsa.io.sources import parse_source
+from qcsa.io.trajectory import Trajectory, euler_pose_matrix, matrices_to_poses, poses_to_matrices
 from tests.test_io_kitti import scene_points, template_config
 
 START_NS = 1_566_535_000_000_000_000

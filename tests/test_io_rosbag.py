@@ -8,9 +8,11 @@ from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
 from qcsa.config import validate_config
-from qcsa.io import RosbagReader, SequenceFormatError, read_tum, write_tum
-from qcsa.io.sources import open_reader, parse_source
-from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.registry import open_reader
+from qcsa.io.rosbag import RosbagReader
+from qcsa.io.sources import parse_source
+from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_tum, write_tum
 from tests.conftest import ROOT
 from tests.test_io_kitti import template_config
 

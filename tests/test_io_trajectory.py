@@ -6,16 +6,20 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from qcsa.io import SequenceFormatError, StampedScanReader, Trajectory, read_trajectory, read_tum, write_tum
-from qcsa.io.stream import clean_points
+from qcsa.io.errors import SequenceFormatError
+from qcsa.io.stream import StampedScanReader, clean_points
 from qcsa.io.trajectory import (
+    Trajectory,
     euler_pose_matrix,
     interpolate,
     matrices_to_poses,
     ns_to_seconds,
     poses_at_scans,
     poses_to_matrices,
+    read_trajectory,
+    read_tum,
     slerp,
+    write_tum,
 )
 from qcsa.poses import yaw_to_quaternion
 

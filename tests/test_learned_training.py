@@ -21,7 +21,7 @@ from qcsa.descriptors.learned.training import (
     truncated_smooth_ap_loss,
 )
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.io import load_sequence, planar_poses
+from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.scores import retrieval_quality, score_matrix, top_m
 from qcsa.sim.generate import simulate_sequence
 from tests.conftest import ROOT

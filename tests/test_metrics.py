@@ -129,3 +129,46 @@ def test_ate_summary_and_bad_trajectories():
         ate_xy_rmse(np.zeros((3, 2)), np.zeros((4, 2)))
     with pytest.raises(ValueError, match=r"\(N, 2\)"):
         ate_xy_rmse(np.zeros((3, 3)), np.zeros((3, 3)))
+
+
+# --------------------------------------------------------------------------- records and table jobs
+
+
+def test_aggregate_sums_counts_and_takes_mean_of_means_and_worst_sequence():
+    from qcsa.metrics import MeasurementCheck, MetricsRecord, SequenceMetrics, aggregate, by_policy
+
+    def seq(tp, fp, ate):
+        return SequenceMetrics(FactorCounts(tp + fp, tp, fp, 4, 10, 10), MeasurementCheck(tp, 1), ate, ate)
+
+    d1 = MetricsRecord("qcsa", "d1", {"s1": seq(2, 1, 0.1), "s2": seq(1, 0, 0.5)})
+    d2 = MetricsRecord("qcsa", "d2", {"s1": seq(0, 3, 1.0), "s2": seq(0, 0, 2.0)})
+    assert d1.pooled.counts == FactorCounts(4, 3, 1, 8, 20, 20) and d1.pooled.check == MeasurementCheck(3, 2)
+    assert (d1.pooled.ate_mean_m, d1.pooled.ate_max_m) == (pytest.approx(0.3), 0.5)
+    total = aggregate([d1.pooled, d2.pooled])
+    assert (total.counts.tp, total.counts.fp, total.counts.n_query_groups) == (3, 4, 40)
+    assert (total.ate_mean_m, total.ate_max_m) == (pytest.approx((0.3 + 1.5) / 2), 2.0)
+    # A record listed twice (a sweep row equal to the main policy) is grouped once.
+    assert by_policy([d1, d2, d1]) == {"qcsa": [d1, d2]}
+
+
+def test_keyed_undoes_expand_order():
+    from qcsa.rule_inputs import keyed
+
+    paths = [f"{d}/{s}" for d in ("a", "b") for s in ("x", "y", "z")]
+    assert keyed(paths, ["a", "b"], ["x", "y", "z"])[("b", "x")] == "b/x"
+    assert keyed(["a.json", "b.json"], ["a", "b"]) == {"a": "a.json", "b": "b.json"}
+    with pytest.raises(ValueError, match="5 input paths for 6"):
+        keyed(paths[:5], ["a", "b"], ["x", "y", "z"])
+
+
+def test_no_table_job_imports_the_pose_graph_optimiser():
+    from pathlib import Path
+
+    from qcsa.provenance import PACKAGE_DIR, dependency_files
+
+    folder = Path(__file__).parents[1] / "workflow" / "scripts"
+    paper_tables = ["dataset", "retrieval", "lib_sparse", "icp_dependence", "qcs_sensitivity", "same_budget",
+                    "qcs_ablation"]  # fmt: skip
+    for name in paper_tables:
+        assert PACKAGE_DIR / "pgo.py" not in dependency_files(folder / f"{name}_table.py"), name
+    assert PACKAGE_DIR / "pgo.py" in dependency_files(folder / "pgo.py")

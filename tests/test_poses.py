@@ -3,10 +3,13 @@ import numpy as np
 from qcsa.poses import (
     quaternion_to_matrix,
     quaternion_to_yaw,
+    reference_relative_poses,
+    relative_pose_error,
     rotation_angle_between,
     se2_compose,
     se2_integrate,
     se2_relative,
+    transform_to_se2,
     yaw_to_quaternion,
 )
 
@@ -36,3 +39,19 @@ def test_se2_relative_compose_integrate_agree():
     np.testing.assert_allclose(se2_integrate(poses[0], deltas), poses, atol=1e-9)
     # Hand case: one metre forward after facing +y lands at (0, 1).
     np.testing.assert_allclose(se2_compose(np.array([0, 0, np.pi / 2]), np.array([1, 0, 0])), [0, 1, np.pi / 2], atol=1e-12)
+
+
+def test_relative_pose_error_and_se2_projection():
+    reference = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, np.pi - 0.01]])
+    measured = np.array([[1.3, 0.4, np.deg2rad(10.0)], [0.0, 0.0, -np.pi + 0.01]])
+    translation_m, rotation_deg = relative_pose_error(measured, reference)
+    np.testing.assert_allclose(translation_m, [0.5, 0.0], atol=1e-12)
+    np.testing.assert_allclose(rotation_deg, [10.0, np.rad2deg(0.02)], atol=1e-9)
+    transform = np.eye(4)
+    transform[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    transform[:3, 3] = [2.0, -1.0, 0.3]
+    np.testing.assert_allclose(transform_to_se2(transform), [2.0, -1.0, np.pi / 2])
+    poses = np.array([[0.0, 0.0, np.pi / 2], [0.0, 1.0, np.pi / 2], [1.0, 0.0, 0.0]])
+    np.testing.assert_allclose(
+        reference_relative_poses(poses, [[0, 1], [2, 0]]), [[1, 0, 0], [-1, 0, np.pi / 2]], atol=1e-12
+    )

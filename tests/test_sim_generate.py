@@ -1,7 +1,7 @@
 import numpy as np
 
 from qcsa.config import KeyframeConfig
-from qcsa.io import load_sequence, planar_poses
+from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.sim.generate import keyframe_poses, simulate_sequence, world_for
 from tests.test_sim_world import tiny_simulation
 

@@ -1,7 +1,6 @@
 import numpy as np
 
-from qcsa.io import RangeImageWriter, open_scans
-from qcsa.io.scans import beam_directions, points_from_range_image
+from qcsa.io.scans import RangeImageWriter, beam_directions, open_scans, points_from_range_image
 from qcsa.sim.lidar import RaycastLidar, beam_tables
 from qcsa.sim.world import box_mesh
 from tests.test_sim_world import tiny_simulation

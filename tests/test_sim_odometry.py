@@ -1,7 +1,7 @@
 import numpy as np
 
 from qcsa.config import DriftOdometryConfig
-from qcsa.io import select_keyframes
+from qcsa.io.keyframes import select_keyframes
 from qcsa.poses import wrap_angle
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry

@@ -36,12 +36,14 @@ import numpy as np
 from scipy import special, stats
 
 from qcsa.io.atomic import atomic_write
+from qcsa.io.errors import QcsaFormatError
+from qcsa.io.files import read_npz
 from qcsa.labels import OverlapClass, ReferenceLabels, classify_overlap, likelihood_sample_masks
 from qcsa.scores import ScoreFile
 from qcsa.segments import SegmentPaths, pair_values, path_positions, path_scores
 
 
-class CalibrationFormatError(ValueError):
+class CalibrationFormatError(QcsaFormatError):
     """A calibration file does not follow its format; the message names the file."""
 
 
@@ -216,6 +218,12 @@ def order_statistic_boundary(sorted_values: np.ndarray, level: float) -> float:
 # --------------------------------------------------------------------------- one fold
 
 
+_FOLD_KEYS = (
+    "test_seq", "calibration_seqs", "horizon", "query_maxima", "pair_statistics", "warnings",
+    *(f"{p}_{k}" for p in ("hn", "generic") for k in ("grid", "llr", "log_positive", "log_null", "counts", "valid")),
+)
+
+
 @dataclass(frozen=True, eq=False)
 class FoldCalibration:
     """``calibration/{descriptor}/h{n_min}-{n_max}/fold-{test_seq}.npz``: everything fitted without ``test_seq``.
@@ -272,16 +280,7 @@ class FoldCalibration:
     @classmethod
     def load(cls, path: str | Path) -> "FoldCalibration":
         """Read a fold file; errors name the file and the key."""
-        path = Path(path)
-        if not path.is_file():
-            raise CalibrationFormatError(f"{path}: calibration file not found")
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-        expected = ["test_seq", "calibration_seqs", "horizon", "query_maxima", "pair_statistics", "warnings"]
-        expected += [f"{p}_{k}" for p in ("hn", "generic") for k in ("grid", "llr", "log_positive", "log_null", "counts", "valid")]
-        missing = [key for key in expected if key not in arrays]
-        if missing:
-            raise CalibrationFormatError(f"{path}: missing keys {missing}")
+        arrays = read_npz(path, "calibration file", _FOLD_KEYS, CalibrationFormatError)
         for key in ("query_maxima", "pair_statistics"):
             if arrays[key].ndim != 1 or (np.diff(arrays[key]) < 0).any():
                 raise CalibrationFormatError(f"{path}: '{key}' must be a sorted 1-D array")

@@ -15,7 +15,17 @@ from __future__ import annotations
 import importlib
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -510,3 +520,22 @@ def validate_config(raw: dict[str, Any]) -> PipelineConfig:
 def config_json_schema() -> dict[str, Any]:
     """JSON schema (draft 2020-12) of the pipeline configuration, for documentation and editors."""
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", **PipelineConfig.model_json_schema()}
+
+
+def validate_subset(section: type[Section], values: dict[str, Any]) -> Section:
+    """Some keys of a config section validated with that section's field types and ranges.
+
+    A rule's params carry only the keys its job reads (so that changing another
+    key reruns nothing); the result has exactly the attributes in ``values``.
+    Checks across keys of the whole section ran when the config was validated.
+    """
+    unknown = sorted(set(values) - set(section.model_fields))
+    if unknown:
+        raise ConfigError(f"{section.__name__} has no keys {unknown}")
+    fields = {key: (section.model_fields[key].annotation, section.model_fields[key]) for key in values}
+    subset = create_model(f"{section.__name__}Subset", __base__=Section, **fields)
+    try:
+        return subset.model_validate(values)
+    except ValidationError as exc:
+        lines = [_format_error(e) for e in exc.errors(include_url=False)]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines)) from None

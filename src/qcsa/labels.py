@@ -50,6 +50,8 @@ from scipy import ndimage
 
 from qcsa.config import LabelsConfig
 from qcsa.io.atomic import atomic_write
+from qcsa.io.errors import QcsaFormatError
+from qcsa.io.files import read_npz
 from qcsa.poses import path_length, rotation_angle_between
 
 
@@ -69,7 +71,7 @@ class OverlapClass(IntEnum):
     OVERLAP = 2
 
 
-class LabelsFormatError(ValueError):
+class LabelsFormatError(QcsaFormatError):
     """A labels file does not follow the expected format; the message names the file."""
 
 
@@ -231,14 +233,7 @@ class ReferenceLabels:
     @classmethod
     def load(cls, path: str | Path) -> "ReferenceLabels":
         """Read and validate a labels file; errors name the file and the key."""
-        path = Path(path)
-        if not path.is_file():
-            raise LabelsFormatError(f"{path}: labels file not found")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {key: data[key] for key in data.files}
-        except Exception as exc:  # zipfile / numpy raise several types for unreadable files
-            raise LabelsFormatError(f"{path}: not a readable .npz file ({exc})") from None
+        arrays = read_npz(path, "labels file", _NPZ_KEYS, LabelsFormatError)
         _validate(arrays, path)
         return cls(
             cluster_id=arrays["cluster_id"].astype(np.int64),
@@ -250,10 +245,7 @@ class ReferenceLabels:
 
 
 def _validate(arrays: dict[str, np.ndarray], path: Path) -> None:
-    """Check names, dtypes, shapes and index ranges of the arrays of a labels file."""
-    missing = [key for key in _NPZ_KEYS if key not in arrays]
-    if missing:
-        raise LabelsFormatError(f"{path}: missing keys {missing} (expected {list(_NPZ_KEYS)})")
+    """Check dtypes, shapes and index ranges of the arrays of a labels file (every key is present)."""
 
     def fail(key: str, expected: str) -> None:
         got = arrays[key]

@@ -100,3 +100,27 @@ def se2_integrate(start: np.ndarray, deltas: np.ndarray) -> np.ndarray:
     steps = np.stack([c * deltas[:, 0] - s * deltas[:, 1], s * deltas[:, 0] + c * deltas[:, 1]], -1)
     xy = start[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
     return np.column_stack([xy, wrap_angle(yaw)])
+
+
+def transform_to_se2(transform: np.ndarray) -> np.ndarray:
+    """(..., 4, 4) rigid transforms -> (..., 3) planar poses (x, y, yaw of the rotated x axis)."""
+    transform = np.asarray(transform, dtype=np.float64)
+    yaw = np.arctan2(transform[..., 1, 0], transform[..., 0, 0])
+    return np.stack([transform[..., 0, 3], transform[..., 1, 3], yaw], axis=-1)
+
+
+def relative_pose_error(measured: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Translation (m) and rotation (deg) error of (M, 3) planar relative poses against the reference.
+
+    Both are poses of t in the frame of q. The error is the relative motion
+    between the two: its translation norm and absolute yaw.
+    """
+    error = se2_relative(reference, measured)
+    return np.hypot(error[..., 0], error[..., 1]), np.rad2deg(np.abs(wrap_angle(error[..., 2])))
+
+
+def reference_relative_poses(reference_poses: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(M, 3) reference pose of t in the frame of q for (M, 2) pairs, from (N, 3) planar poses."""
+    reference_poses = np.asarray(reference_poses, dtype=np.float64)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return se2_relative(reference_poses[pairs[:, 0]], reference_poses[pairs[:, 1]])

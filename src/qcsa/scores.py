@@ -17,6 +17,8 @@ import numpy as np
 
 from qcsa.descriptors.base import Descriptor
 from qcsa.io.atomic import atomic_write
+from qcsa.io.errors import QcsaFormatError
+from qcsa.io.files import read_npz
 
 #: Queries scored per call of ``Descriptor.distances`` (bounds memory and work only).
 QUERY_BLOCK = 256
@@ -99,6 +101,11 @@ def take_pairs(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 _SCORE_ARRAYS = ("scores", "yaw", "topm_idx", "topm_score", "topm_yaw")
+_SCORE_KEYS = ("descriptor", "query_seq", "database_seq", "exclusion", *_SCORE_ARRAYS)
+
+
+class ScoreFormatError(QcsaFormatError):
+    """A score file does not follow its format; the message names the file."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,18 +162,10 @@ class ScoreFile:
     @classmethod
     def load(cls, path: str | Path) -> "ScoreFile":
         """Read and check a score file; errors name the file and the key."""
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"{path}: score file not found")
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-        expected = ("descriptor", "query_seq", "database_seq", "exclusion", *_SCORE_ARRAYS)
-        missing = [key for key in expected if key not in arrays]
-        if missing:
-            raise ValueError(f"{path}: missing keys {missing} (expected {list(expected)})")
+        arrays = read_npz(path, "score file", _SCORE_KEYS, ScoreFormatError)
         matrix_shape = arrays["scores"].shape
         if len(matrix_shape) != 2 or arrays["yaw"].shape != matrix_shape:
-            raise ValueError(
+            raise ScoreFormatError(
                 f"{path}: 'scores' and 'yaw' must be (Nq, Nd) matrices of one shape, "
                 f"got {matrix_shape} and {arrays['yaw'].shape}"
             )
@@ -174,7 +173,7 @@ class ScoreFile:
         if len(top_shape) != 2 or top_shape[0] != matrix_shape[0] or any(
             arrays[key].shape != top_shape for key in ("topm_score", "topm_yaw")
         ):
-            raise ValueError(f"{path}: 'topm_idx', 'topm_score', 'topm_yaw' must be ({matrix_shape[0]}, M)")
+            raise ScoreFormatError(f"{path}: 'topm_idx', 'topm_score', 'topm_yaw' must be ({matrix_shape[0]}, M)")
         return cls(
             descriptor=str(arrays["descriptor"]),
             query_seq=str(arrays["query_seq"]),

@@ -1,11 +1,15 @@
-# Loop admission policies (DESIGN.md §4): proposals for the shared gate, then factors from its results.
-# Needs common.smk, descriptors.smk (DESCRIPTORS, the descriptor wildcard) and calibration.smk (HORIZONS).
+# Loop admission (docs/architecture.md): each policy's proposals for the shared gate (gate.smk), then its
+# factors from the gate results, and the pair-level LLR stages of Table V. The policy lists are in common.smk.
 
-# Policies whose proposals the gate registers. A policy defined in another stage file appends its name
-# (the gate rule reads this list lazily), and the gate then registers only its pairs not yet cached.
-PROPOSAL_POLICIES = ["top1"]
-# Factor policies of Top1+G-ICP and whether they apply the gate's fitness/RMSE decision.
-TOP1_FACTOR_POLICIES = {"top1": True, "top1_gate_off": False}
+
+def proposal_horizon(policy):
+    """The horizon name of a QCSA proposal policy (QCSA_PROPOSALS)."""
+    return next(h for h, p in QCSA_PROPOSALS.items() if p == policy)
+
+
+def qcsa_budget_factors(wildcards):
+    """QCSA's factors of the job's descriptor: their number is the same-budget rows' budget."""
+    return f"{RESULTS}/factors/qcsa/{wildcards.descriptor}.parquet"
 
 
 rule top1_proposals:
@@ -51,37 +55,6 @@ rule top1_factors:
         "../scripts/top1_factors.py"
 
 
-# QCSA proposals per horizon: the representatives of every query whose best segment reaches the boundary
-# of the loosest configured delta (main or sweep), so any delta up to it selects among pairs the gate has
-# registered already: a delta override within that range reruns no proposal or gate job.
-QCSA_PROPOSALS = {name: "qcsa" if name == MAIN_HORIZON else f"qcsa_{name}" for name in HORIZONS}
-PROPOSAL_POLICIES += list(QCSA_PROPOSALS.values())
-
-
-def qcsa_variant(delta, horizon, gate_on):
-    return {"delta": delta, "horizon": horizon, "gate_on": gate_on, "proposals": QCSA_PROPOSALS[horizon]}
-
-
-# QCSA factor policies: the main operating point with the gate on and off, and the sensitivity sweep
-# (one parameter at a time; a sweep value equal to the main one is the main policy).
-QCSA_POLICIES = {
-    "qcsa": qcsa_variant(config["qcsa"]["delta"], MAIN_HORIZON, True),
-    "qcsa_gate_off": qcsa_variant(config["qcsa"]["delta"], MAIN_HORIZON, False),
-}
-DELTA_SWEEP = {
-    delta: "qcsa" if delta == config["qcsa"]["delta"] else f"qcsa_delta{delta:g}" for delta in config["sweeps"]["delta"]
-}
-HORIZON_SWEEP = {name: QCSA_PROPOSALS[name] for name in map(horizon_name, config["sweeps"]["horizon"])}
-QCSA_POLICIES |= {
-    policy: qcsa_variant(delta, MAIN_HORIZON, True) for delta, policy in DELTA_SWEEP.items() if policy != "qcsa"
-}
-QCSA_POLICIES |= {
-    policy: qcsa_variant(config["qcsa"]["delta"], name, True)
-    for name, policy in HORIZON_SWEEP.items()
-    if policy != "qcsa"
-}
-
-
 rule qcsa_proposals:
     """QCSA: per query of every evaluation sequence, the representative pairs of its best segment."""
     input:
@@ -89,7 +62,7 @@ rule qcsa_proposals:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
         folds=lambda wc: expand(
             f"{RESULTS}/calibration/{wc.descriptor}/{{horizon}}/fold-{{seq}}.npz",
-            horizon=next(h for h, p in QCSA_PROPOSALS.items() if p == wc.policy),
+            horizon=proposal_horizon(wc.policy),
             seq=SEQUENCES,
         ),
     output:
@@ -98,9 +71,8 @@ rule qcsa_proposals:
         policy="|".join(QCSA_PROPOSALS.values()),
     params:
         sequences=SEQUENCES,
-        qcsa=qcsa_settings("directions", "representatives"),
-        loosest_delta=max([config["qcsa"]["delta"], *config["sweeps"]["delta"]]),
-        horizon=lambda wc: HORIZONS[next(h for h, p in QCSA_PROPOSALS.items() if p == wc.policy)],
+        qcsa=lambda wc: qcsa_settings("directions", "representatives", horizon=HORIZONS[proposal_horizon(wc.policy)]),
+        loosest_delta=LOOSEST_DELTA,
         code=code("qcsa_proposals.py"),
     log:
         f"{LOGS}/qcsa_proposals/{{policy}}/{{descriptor}}.log",
@@ -134,8 +106,9 @@ rule qcsa_factors:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
         variant=lambda wc: QCSA_POLICIES[wc.policy],
-        horizon=lambda wc: HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]],
-        qcsa=qcsa_settings("directions", "representatives", "suppression_frames"),
+        qcsa=lambda wc: qcsa_settings(
+            "directions", "representatives", "suppression_frames", horizon=HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]]
+        ),
         gate=config["gate"],
         labels=config["labels"],
         code=code("qcsa_factors.py"),
@@ -147,8 +120,66 @@ rule qcsa_factors:
         "../scripts/qcsa_factors.py"
 
 
-# LLR ablation stages of Table V (pair-level, before geometry), in stage order.
-LLR_STAGES = ["llr_vanilla", "llr_hardneg", "llr_pair_quantile"]
+rule seqslam_proposals:
+    """SeqSLAM: per query of every evaluation sequence, its best sequence match on the score matrix."""
+    input:
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+    output:
+        f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
+    params:
+        sequences=SEQUENCES,
+        seqslam=config["seqslam"],
+        code=code("seqslam_proposals.py"),
+    log:
+        f"{LOGS}/seqslam_proposals/{{descriptor}}.log",
+    message:
+        "--- Matching the SeqSLAM sequences of {wildcards.descriptor}."
+    script:
+        "../scripts/seqslam_proposals.py"
+
+
+rule seqslam_factors:
+    """SeqSLAM loop factors: gate-passing matches ranked by SeqSLAM score, cut to QCSA's factor budget."""
+    input:
+        proposals=f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
+        # Sequence order is params.sequences for every list below.
+        gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", seq=SEQUENCES, allow_missing=True),
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+        qcsa=qcsa_budget_factors,
+    output:
+        f"{RESULTS}/factors/seqslam/{{descriptor}}.parquet",
+    params:
+        sequences=SEQUENCES,
+        gate=config["gate"],
+        code=code("seqslam_factors.py"),
+    log:
+        f"{LOGS}/seqslam_factors/{{descriptor}}.log",
+    message:
+        "--- Selecting the SeqSLAM factors of {wildcards.descriptor}."
+    script:
+        "../scripts/seqslam_factors.py"
+
+
+rule sparse_top1_factors:
+    """Sparse Top1+G-ICP: the dense gated Top1 factors of one descriptor cut to QCSA's factor budget."""
+    input:
+        top1=f"{RESULTS}/factors/top1/{{descriptor}}.parquet",
+        qcsa=qcsa_budget_factors,
+    output:
+        f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+    wildcard_constraints:
+        policy="|".join(SPARSE_TOP1_POLICIES),
+    params:
+        sequences=SEQUENCES,
+        code=code("sparse_top1_factors.py"),
+    log:
+        f"{LOGS}/sparse_top1_factors/{{policy}}/{{descriptor}}.log",
+    message:
+        "--- Cutting the {wildcards.policy} factors of {wildcards.descriptor} to the QCSA budget."
+    script:
+        "../scripts/sparse_top1_factors.py"
 
 
 rule llr_stage:
@@ -167,8 +198,7 @@ rule llr_stage:
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        horizon=HORIZONS[MAIN_HORIZON],
-        qcsa=qcsa_settings("directions"),
+        qcsa=qcsa_settings("directions", horizon=HORIZONS[MAIN_HORIZON]),
         llr_tests=config["llr_tests"],
         code=code("llr_stage.py"),
     log:
@@ -177,3 +207,7 @@ rule llr_stage:
         "--- Running the {wildcards.stage} stage."
     script:
         "../scripts/llr_stage.py"
+
+
+localrules:
+    sparse_top1_factors,

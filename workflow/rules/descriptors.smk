@@ -1,13 +1,9 @@
-# Global descriptors and score matrices (DESIGN.md §4), the retrieval table and score distributions.
+# Global descriptors and score matrices (docs/architecture.md): training of the learned families, one
+# descriptor per keyframe, within- and cross-sequence score matrices.
 
 from qcsa.descriptors.registry import resolve_kind
 
-DESCRIPTORS = list(config["descriptors"])
 SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
-
-
-wildcard_constraints:
-    descriptor="|".join(DESCRIPTORS),
 
 
 def is_learned(descriptor):
@@ -121,57 +117,3 @@ rule cross_score_matrix:
         "--- Scoring {wildcards.descriptor} queries of {wildcards.query_seq} against {wildcards.database_seq}."
     script:
         "../scripts/score_matrix.py"
-
-
-rule retrieval_table:
-    """Recall@1, wrong-far top-1 rate and cost per descriptor and evaluation sequence."""
-    input:
-        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
-        # Descriptor outermost, then sequence: the script relies on this order.
-        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
-        score_timing=expand(
-            f"{RESULTS}/scores/{{descriptor}}/{{seq}}.timing.json", descriptor=DESCRIPTORS, seq=SEQUENCES
-        ),
-        extract_timing=expand(
-            f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.timing.json", descriptor=DESCRIPTORS, seq=SEQUENCES
-        ),
-    output:
-        tex=f"{PAPER_TABLES}/retrieval.tex",
-        csv=f"{RESULTS}/tables/retrieval.csv",
-    params:
-        descriptors=DESCRIPTORS,
-        sequences=SEQUENCES,
-        exclusion=config["retrieval"]["exclusion_frames"],
-        revisit_radius_m=config["aliasing"]["revisit_radius_m"],
-        wrong_far_m=config["aliasing"]["wrong_far_m"],
-        code=code("retrieval_table.py"),
-    log:
-        f"{LOGS}/retrieval_table.log",
-    message:
-        "--- Writing the retrieval table."
-    script:
-        "../scripts/retrieval_table.py"
-
-
-rule score_distributions:
-    """Top-M scores at reference-positive vs hard-negative cluster pairs, and at all reference loops."""
-    input:
-        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
-        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
-    output:
-        f"{RESULTS}/figures/score_distributions/{{descriptor}}.png",
-    params:
-        sequences=SEQUENCES,
-        min_cluster_gap=config["labels"]["hard_negative_min_cluster_gap"],
-        code=code("score_distributions.py"),
-    log:
-        f"{LOGS}/score_distributions/{{descriptor}}.log",
-    message:
-        "--- Drawing the score distributions of {wildcards.descriptor}."
-    script:
-        "../scripts/score_distributions.py"
-
-
-localrules:
-    retrieval_table,
-    score_distributions,

@@ -1,8 +1,8 @@
-# The shared G-ICP gate (DESIGN.md §4): one job per (descriptor, sequence) registers the union of all
+# The shared G-ICP gate (docs/architecture.md): one job per (descriptor, sequence) registers the union of all
 # policies' proposals once. Registrations are cached outside the declared outputs (Snakemake deletes
 # those before re-running a job) in gate_cache/{descriptor}/{seq}/<key>.parquet, keyed by the
 # registration settings and the scans, so adding a policy registers only pairs never registered.
-# Needs admission.smk (PROPOSAL_POLICIES).
+# Needs common.smk (PROPOSAL_POLICIES).
 
 
 def gate_proposals(wildcards):

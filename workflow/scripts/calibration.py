@@ -1,7 +1,5 @@
 """LOSO calibration of one descriptor at one horizon: a fold file per evaluation sequence."""
 
-from types import SimpleNamespace
-
 import numpy as np
 from script_logging import log_to_rule_log
 
@@ -12,17 +10,17 @@ from qcsa.calibration import (
     likelihood_samples,
     path_classes,
 )
-from qcsa.config import LabelsConfig, LlrTestConfig
+from qcsa.config import LabelsConfig, LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.labels import ReferenceLabels
 from qcsa.scores import ScoreFile
 from qcsa.segments import segment_paths
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params
-qcsa = SimpleNamespace(**params.qcsa)  # the keys this rule reads, validated with the config
+qcsa = validate_subset(QcsaConfig, params.qcsa)
 llr_tests = LlrTestConfig.model_validate(params.llr_tests)
 labels_config = LabelsConfig.model_validate(params.labels)
-horizon = tuple(params.horizon)
+horizon = tuple(qcsa.horizon)
 rng = np.random.default_rng(llr_tests.seed)
 sequences, samples = [], {}
 for seq, score_path, labels_path in zip(params.sequences, inputs.scores, inputs.labels, strict=True):

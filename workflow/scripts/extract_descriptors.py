@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.io import load_sequence
+from qcsa.io.sequence import load_sequence
 
 log = log_to_rule_log(snakemake)
 entry = snakemake.params.entry

@@ -5,7 +5,8 @@ from pathlib import Path
 from script_logging import log_to_rule_log
 
 from qcsa.config import KeyframeConfig
-from qcsa.io.sources import import_real_sequence, open_reader, parse_source
+from qcsa.io.registry import open_reader
+from qcsa.io.sources import import_real_sequence, parse_source
 from qcsa.io.trajectory import read_trajectory
 
 log = log_to_rule_log(snakemake)

@@ -2,7 +2,8 @@
 
 from script_logging import log_to_rule_log
 
-from qcsa.io.sources import open_reader, parse_source
+from qcsa.io.registry import open_reader
+from qcsa.io.sources import parse_source
 from qcsa.io.stream import kiss_icp_trajectory
 from qcsa.io.trajectory import write_tum
 

@@ -3,7 +3,7 @@
 from script_logging import log_to_rule_log
 
 from qcsa.config import LabelsConfig
-from qcsa.io import read_keyframes
+from qcsa.io.sequence import read_keyframes
 from qcsa.labels import labels_from_keyframes
 
 log = log_to_rule_log(snakemake)

@@ -1,59 +1,40 @@
 """The retrieval table (LaTeX + CSV): top-1 quality and cost per descriptor and sequence."""
 
-import itertools
 import json
 from pathlib import Path
 
 import pandas as pd
 from script_logging import log_to_rule_log
 
-from qcsa.io import planar_poses, read_keyframes
-from qcsa.report.retrieval import RETRIEVAL_COLUMNS, retrieval_row, retrieval_summary
-from qcsa.report.tables import escape_latex, write_table
+from qcsa.config import AliasingConfig, RetrievalConfig, validate_subset
+from qcsa.io.sequence import planar_poses, read_keyframes
+from qcsa.report.retrieval import RETRIEVAL_COLUMNS, retrieval_caption, retrieval_row, retrieval_summary
+from qcsa.report.tables import write_table
+from qcsa.rule_inputs import keyed
 from qcsa.scores import ScoreFile
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params
-positions = {
-    seq: planar_poses(read_keyframes(path), "ref")[:, :2] for seq, path in zip(params.sequences, inputs.keyframes)
-}
+retrieval, aliasing = RetrievalConfig.model_validate(params.retrieval), validate_subset(AliasingConfig, params.aliasing)
+keyframes = keyed(inputs.keyframes, params.sequences)
+positions = {seq: planar_poses(read_keyframes(path), "ref")[:, :2] for seq, path in keyframes.items()}
+scores, score_timing, extract_timing = (
+    keyed(paths, params.descriptors, params.sequences)
+    for paths in (inputs.scores, inputs.score_timing, inputs.extract_timing)
+)
 rows, weights = [], {}
-# Inputs are expanded with the descriptor outermost, then the sequence.
-for i, (descriptor, seq) in enumerate(itertools.product(params.descriptors, params.sequences)):
-    extract = json.loads(Path(inputs.extract_timing[i]).read_text())
+for (descriptor, seq), path in scores.items():
+    extract = json.loads(Path(extract_timing[descriptor, seq]).read_text())
     if extract.get("weights"):
         weights.setdefault(descriptor, extract["weights"])
-    score = json.loads(Path(inputs.score_timing[i]).read_text())
-    score_file = ScoreFile.load(inputs.scores[i])
+    score_file = ScoreFile.load(path)
     if (score_file.descriptor, score_file.query_seq) != (descriptor, seq):
-        held = f"{score_file.descriptor}/{score_file.query_seq}"
-        raise ValueError(f"{inputs.scores[i]}: holds {held}, expected {descriptor}/{seq}")
-    rows.append(
-        retrieval_row(
-            score_file,
-            positions[seq],
-            extract["extract_ms_per_scan"],
-            score["score_matrix_s"],
-            params.revisit_radius_m,
-            params.wrong_far_m,
-        )
-    )
+        raise ValueError(f"{path}: holds {score_file.descriptor}/{score_file.query_seq}, expected {descriptor}/{seq}")
+    score_s = json.loads(Path(score_timing[descriptor, seq]).read_text())["score_matrix_s"]
+    rows.append(retrieval_row(score_file, positions[seq], extract["extract_ms_per_scan"], score_s,
+                              aliasing.revisit_radius_m, aliasing.wrong_far_m))  # fmt: skip
 rows = pd.DataFrame(rows)
 summary = retrieval_summary(rows)
 log.info("\n%s", pd.concat([rows, summary]).to_string(index=False))
-write_table(
-    rows,
-    RETRIEVAL_COLUMNS,
-    snakemake.output.tex,
-    snakemake.output.csv,
-    caption=(
-        "Top-1 retrieval per descriptor and sequence over the queries with a true revisit (an older "
-        f"keyframe beyond the {params.exclusion}-frame exclusion within {params.revisit_radius_m:g}\\,m). "
-        f"Far top-1: share of those queries whose top-1 lies more than {params.wrong_far_m:g}\\,m away. "
-        "Extract: descriptor time per scan; Scores: time of the full score matrix "
-        "(All: rates pooled over queries, mean extraction time, total score time)."
-        + "".join(f" Weights of {escape_latex(d)}: {escape_latex(w)}." for d, w in weights.items())
-    ),
-    label="tab:retrieval",
-    footer_rows=summary,
-)
+caption = retrieval_caption(retrieval.exclusion_frames, aliasing.revisit_radius_m, aliasing.wrong_far_m, weights)
+write_table(rows, RETRIEVAL_COLUMNS, snakemake.output.tex, snakemake.output.csv, caption, "tab:retrieval", summary)

@@ -1,11 +1,9 @@
 """Table IV (LaTeX + CSV) and the ATE-max bar figure: sparse policies at QCSA's factor budget."""
 
-import itertools
-
 import pandas as pd
 from script_logging import log_to_rule_log
 
-from qcsa.admission.evaluation import read_metrics
+from qcsa.metrics import read_metrics
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS, lib_sparse_rows
 from qcsa.report.same_budget import (
     SAME_BUDGET_COLUMNS,
@@ -19,12 +17,8 @@ from qcsa.report.tables import write_table
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params
-# Inputs are expanded with the policy outermost, then the descriptor.
-metrics = {
-    key: read_metrics(path)
-    for key, path in zip(itertools.product(params.policies, params.descriptors), snakemake.input.metrics, strict=True)
-}
-descriptor_rows = lib_sparse_rows(metrics, read_metrics(snakemake.input.odometry))
+records = [read_metrics(path) for path in snakemake.input.metrics]
+descriptor_rows = lib_sparse_rows(records, read_metrics(snakemake.input.odometry))
 budgets = descriptor_budgets(descriptor_rows)
 shortfalls = budget_shortfalls(descriptor_rows, params.policies)
 for shortfall in shortfalls:

@@ -13,7 +13,7 @@ from script_logging import log_to_rule_log
 from qcsa.descriptors.learned.checkpoints import save_trained, training_text
 from qcsa.descriptors.learned.training import train
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.io import load_sequence, planar_poses
+from qcsa.io.sequence import load_sequence, planar_poses
 
 log = log_to_rule_log(snakemake)
 entry, name = snakemake.params.entry, snakemake.wildcards.descriptor

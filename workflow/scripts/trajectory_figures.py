@@ -2,15 +2,18 @@
 
 from script_logging import log_to_rule_log
 
-from qcsa.admission.evaluation import read_trajectories
 from qcsa.admission.factors import FactorSet
-from qcsa.io import planar_poses, read_keyframes
+from qcsa.config import LabelsConfig
+from qcsa.diagnostics.ate_attribution import worst_factor_order
+from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.metrics import ate_xy_rmse
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
-from qcsa.report.trajectories import TrajectoryPanel, plot_sequence_trajectories
+from qcsa.report.trajectories import WORST_FACTORS_MARKED, TrajectoryPanel, plot_sequence_trajectories
+from qcsa.trajectory_table import read_trajectories
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params
+labels_config = LabelsConfig.model_validate(params.labels)
 odometry = read_trajectories(inputs.odometry)
 estimates = [read_trajectories(path) for path in inputs.trajectories]
 factor_sets = [FactorSet.load(path) for path in inputs.factors]
@@ -25,6 +28,8 @@ for seq, keyframes_path, figure in zip(params.sequences, inputs.keyframes, snake
                 estimate_xy=estimate[seq][:, :2],
                 factor_pairs=factors[["q", "t"]].to_numpy(),
                 false_factor=~factors["reference_positive"].to_numpy(),
+                factor_error_m=factors["error_m"].to_numpy(),
+                worst_factors=worst_factor_order(factors, labels_config)[:WORST_FACTORS_MARKED],
                 ate_m=ate_xy_rmse(reference_xy, estimate[seq][:, :2]),
             )
         )

@@ -19,10 +19,17 @@ Counters (one row per sequence, ``seq, n_query_groups, n_gate_evaluations``)
 travel in the file's metadata: a query group is a keyframe with at least one
 retrieval candidate (paper Sec. IV-B), a gate evaluation one registration the
 policy asked for.
+
+Every policy builds its factors with the same per-sequence step
+(:func:`sequence_factors`): join its candidate pairs to the gate results, let
+the policy's :data:`Admission` pick the inserted rows and count its gate
+evaluations, add the reference columns and the counters row.
 """
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,27 +39,19 @@ import pandas as pd
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
 from qcsa.admission.storage import TableFormatError, read_parquet, require_columns, write_parquet
 from qcsa.config import GateConfig
-from qcsa.gate import (
-    gate_transforms,
-    lookup,
-    passes_gate,
-    reference_relative_poses,
-    relative_pose_error,
-    transform_to_se2,
-)
+from qcsa.gate import gate_transforms, lookup, passes_gate, read_gate_table
+from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import factor_is_true
+from qcsa.metrics import factor_is_true, query_groups
+from qcsa.poses import reference_relative_poses, relative_pose_error, transform_to_se2
 from qcsa.scores import ScoreFile
+
+log = logging.getLogger(__name__)
 
 GATE_RESULT_COLUMNS = ("fitness", "inlier_rmse", "passed", "meas_x", "meas_y", "meas_yaw")
 REFERENCE_COLUMNS = ("ref_x", "ref_y", "ref_yaw", "error_m", "error_deg", "c_q", "c_t", "reference_positive")
 FACTOR_COLUMNS = (*PROPOSAL_COLUMNS, *GATE_RESULT_COLUMNS, *REFERENCE_COLUMNS)
 COUNTER_COLUMNS = ("seq", "n_query_groups", "n_gate_evaluations")
-
-
-def query_groups(score_file: ScoreFile) -> int:
-    """Query groups of one sequence and descriptor: keyframes with at least one retrieval candidate."""
-    return int((score_file.topm_idx[:, 0] >= 0).sum())
 
 
 def join_gate_results(proposals: pd.DataFrame, gate_table: pd.DataFrame, config: GateConfig) -> pd.DataFrame:
@@ -102,11 +101,75 @@ def factor_rows(
 
 
 @dataclass(frozen=True, eq=False)
+class SequenceInputs:
+    """What a factor policy reads of one (descriptor, sequence): keyframes, labels, score file, gate table."""
+
+    seq: str
+    keyframes: pd.DataFrame
+    labels: ReferenceLabels
+    score_file: ScoreFile
+    gate_table: pd.DataFrame
+
+    @classmethod
+    def load(cls, seq: str, *, keyframes: str | Path, labels: str | Path, scores: str | Path, gate: str | Path):
+        """Read the four files of one sequence."""
+        score_file = ScoreFile.load(scores)
+        if score_file.query_seq != seq:
+            raise ValueError(f"{scores}: score file of {score_file.query_seq}, expected {seq}")
+        return cls(seq, read_keyframes(keyframes), ReferenceLabels.load(labels), score_file, read_gate_table(gate))
+
+    @classmethod
+    def load_all(cls, sequences: list[str], *, keyframes: list, labels: list, scores: list, gate: list):
+        """Read every sequence's files; each list is in ``sequences`` order."""
+        files = zip(sequences, keyframes, labels, scores, gate, strict=True)
+        return [cls.load(seq, keyframes=k, labels=l, scores=s, gate=g) for seq, k, l, s, g in files]
+
+
+#: A policy's decision on one sequence: (its gated candidates, the sequence) -> (inserted rows, gate evaluations).
+Admission = Callable[[pd.DataFrame, SequenceInputs], tuple[pd.DataFrame, int]]
+
+
+def sequence_factors(
+    inputs: SequenceInputs, candidates: pd.DataFrame, config: GateConfig, admit: Admission
+) -> tuple[pd.DataFrame, dict]:
+    """The factor rows (FACTOR_COLUMNS) and the counters row of one sequence.
+
+    ``candidates`` are the proposal rows the policy asks the gate about on this
+    sequence; ``admit`` picks the inserted ones among them once joined to the
+    gate results (decided with ``config``'s thresholds).
+    """
+    gated = join_gate_results(candidates, inputs.gate_table, config)
+    inserted, n_gate_evaluations = admit(gated, inputs)
+    rows = factor_rows(inserted.reset_index(drop=True), planar_poses(inputs.keyframes, "ref"), inputs.labels)
+    n_query_groups = query_groups(inputs.score_file)
+    log.info(
+        "%s: %d query groups, %d candidates, %d gate evaluations, %d passed, %d factors (%d reference-positive)",
+        inputs.seq, n_query_groups, len(gated), n_gate_evaluations, int(gated["passed"].sum()), len(rows),
+        int(rows["reference_positive"].sum()),
+    )  # fmt: skip
+    return rows, {"seq": inputs.seq, "n_query_groups": n_query_groups, "n_gate_evaluations": n_gate_evaluations}
+
+
+def proposal_factors(
+    proposals: pd.DataFrame, sequences: list[SequenceInputs], config: GateConfig, admit: Admission
+) -> "FactorSet":
+    """The factor set of a policy that picks among its own proposals: each sequence's rows go to ``admit``."""
+    return FactorSet.concat(
+        [sequence_factors(s, proposals[proposals["seq"] == s.seq], config, admit) for s in sequences]
+    )
+
+
+@dataclass(frozen=True, eq=False)
 class FactorSet:
     """The factors of one (policy, descriptor) over all sequences and the per-sequence counters."""
 
     factors: pd.DataFrame  # FACTOR_COLUMNS
     counters: pd.DataFrame  # COUNTER_COLUMNS, one row per sequence, in sequence order
+
+    @classmethod
+    def concat(cls, parts: list[tuple[pd.DataFrame, dict]]) -> "FactorSet":
+        """The set of per-sequence (factor rows, counters row) parts, in sequence order."""
+        return cls(pd.concat([rows for rows, _ in parts], ignore_index=True), pd.DataFrame([c for _, c in parts]))
 
     @property
     def sequences(self) -> list[str]:

@@ -17,11 +17,17 @@ suppression are computed from the odometry, the trajectory a robot has online.
 
 from __future__ import annotations
 
+import logging
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.proposals import validate_proposals
-from qcsa.calibration import LlrMap
+from qcsa.admission.factors import FactorSet, SequenceInputs, sequence_factors
+from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
+from qcsa.calibration import FoldCalibration, LlrMap
+from qcsa.config import GateConfig
+from qcsa.labels import motion_clusters
 from qcsa.scores import ScoreFile
 from qcsa.segments import BestSegments, SegmentPaths, best_segments, pair_values, path_scores, segment_paths
 
@@ -69,6 +75,110 @@ def representative_table(
     table = validate_proposals(table, f"QCSA representatives of {score_file.descriptor}/{score_file.query_seq}")
     table["z"] = best.z[reps["anchor"]]
     return table
+
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SegmentSettings:
+    """The segment keys of ``qcsa:`` in the config: path directions (+1/-1), the horizon [n_min, n_max]
+    (pairs) and the representative roles."""
+
+    directions: list[int]
+    horizon: tuple[int, int]
+    representatives: list[str]
+
+
+@dataclass(frozen=True, eq=False)
+class Trigger:
+    """Every query's best-segment representatives (with ``z``) and the fold's boundary a_delta."""
+
+    representatives: pd.DataFrame
+    boundary: float
+
+    @property
+    def triggered(self) -> pd.DataFrame:
+        """The representatives of the queries whose Z_q reaches a_delta, in anchor order."""
+        return self.representatives[self.representatives["z"] >= self.boundary].reset_index(drop=True)
+
+
+def triggered_representatives(
+    score_file: ScoreFile, fold: FoldCalibration, delta: float, settings: SegmentSettings
+) -> Trigger:
+    """The representative table of a test sequence under its LOSO fold, and the fold's a_delta at ``delta``."""
+    if fold.test_seq != score_file.query_seq:
+        raise ValueError(f"fold of {fold.test_seq} used on {score_file.query_seq}")
+    reps = representative_table(
+        score_file,
+        fold.hard_negative_llr,
+        directions=settings.directions,
+        horizon=tuple(settings.horizon),
+        roles=settings.representatives,
+    )
+    trigger = Trigger(reps, fold.query_boundary(delta))
+    if not np.isfinite(trigger.boundary):
+        log.warning("%s: a_delta is +inf (delta %g, n_cal %d): no query triggers", fold.test_seq, delta,
+                    len(fold.query_maxima))  # fmt: skip
+    log.info(
+        "%s: %d queries with a segment, %d reach a_delta %.3f of delta %g: %d representative pairs",
+        fold.test_seq, reps["segment_id"].nunique(), trigger.triggered["segment_id"].nunique(), trigger.boundary,
+        delta, len(trigger.triggered),
+    )  # fmt: skip
+    return trigger
+
+
+def qcsa_proposals(score_files: list[ScoreFile], folds: list[FoldCalibration], loosest_delta: float,
+                   settings: SegmentSettings) -> pd.DataFrame:  # fmt: skip
+    """The proposal table of one descriptor and horizon: the representatives that trigger at the loosest
+    configured delta on every sequence (any smaller delta selects a subset of them)."""
+    tables = [
+        triggered_representatives(score_file, fold, loosest_delta, settings).triggered[list(PROPOSAL_COLUMNS)]
+        for score_file, fold in zip(score_files, folds, strict=True)
+    ]
+    return pd.concat(tables, ignore_index=True)
+
+
+def qcsa_factors(
+    proposals: pd.DataFrame,
+    sequences: list[SequenceInputs],
+    folds: list[FoldCalibration],
+    *,
+    delta: float,
+    gate_on: bool,
+    settings: SegmentSettings,
+    suppression_frames: int,
+    gate_config: GateConfig,
+    cluster_size_m: float,
+) -> FactorSet:
+    """QCSA's factors of one operating point (delta, gate on or off) on every sequence of one descriptor.
+
+    Each sequence's triggered representatives must be among ``proposals`` (the
+    gate registered only those); suppression (:func:`suppressed_insertion`,
+    ``suppression_frames`` keyframes) uses motion clusters of size
+    ``cluster_size_m`` (m) on the odometry, the trajectory a robot has online.
+    """
+    parts = []
+    for inputs, fold in zip(sequences, folds, strict=True):
+        triggered = triggered_representatives(inputs.score_file, fold, delta, settings).triggered
+        proposed = proposals[proposals["seq"] == inputs.seq].set_index(["q", "t"]).index
+        if not triggered.set_index(["q", "t"]).index.isin(proposed).all():
+            raise ValueError(f"the proposals miss representatives of {inputs.seq}: they are stale")
+        odometry = inputs.keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=np.float64)
+        clusters = motion_clusters(odometry, cluster_size_m=cluster_size_m)
+
+        def admit(gated: pd.DataFrame, _: SequenceInputs, clusters: np.ndarray = clusters) -> tuple[pd.DataFrame, int]:
+            accepts = gated["passed"].to_numpy() if gate_on else np.ones(len(gated), dtype=bool)
+            evaluated, inserted = suppressed_insertion(
+                gated["segment_id"].to_numpy(),
+                clusters[gated[["q", "t"]].to_numpy(dtype=np.int64)],
+                accepts,
+                suppression_frames,
+            )
+            return gated[inserted], int(evaluated.sum())
+
+        parts.append(sequence_factors(inputs, triggered[list(PROPOSAL_COLUMNS)], gate_config, admit))
+    return FactorSet.concat(parts)
 
 
 def suppressed_insertion(

@@ -33,7 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.factors import FactorSet
+from qcsa.admission.factors import FactorSet, SequenceInputs, proposal_factors
+from qcsa.config import GateConfig
 
 
 def factor_budget(qcsa: FactorSet) -> int:
@@ -105,6 +106,15 @@ class Selection:
         """Whether fewer candidates than the budget existed (all of them were kept)."""
         return self.n_candidates < self.budget
 
+    def __str__(self) -> str:
+        kept = self.factor_set.factors
+        per_sequence = kept["seq"].value_counts().reindex(self.factor_set.sequences, fill_value=0).to_dict()
+        text = (
+            f"{len(kept)} of {self.n_candidates} candidates kept ({int(kept['reference_positive'].sum())} "
+            f"reference-positive), per sequence {per_sequence}"
+        )
+        return text + (f"; fewer candidates than the budget {self.budget}: all kept" if self.short else "")
+
 
 def _cut(factors: pd.DataFrame, counters: pd.DataFrame, budget: int, rule: SelectionRule) -> Selection:
     if budget < 0:
@@ -139,3 +149,12 @@ def seqslam_cut(gated: FactorSet, budget: int) -> Selection:
     if gated.factors.duplicated(["seq", "q", "t"]).any():
         raise ValueError("SeqSLAM matches must be unique keyframe pairs")
     return _cut(gated.factors, gated.counters, budget, rank_by_score)
+
+
+def seqslam_factors(
+    proposals: pd.DataFrame, sequences: list[SequenceInputs], config: GateConfig, budget: int
+) -> Selection:
+    """SeqSLAM's factors: its gate-passing matches on every sequence (one gate evaluation per match), cut to
+    ``budget`` by :func:`seqslam_cut`."""
+    passing = proposal_factors(proposals, sequences, config, lambda gated, _: (gated[gated["passed"]], len(gated)))
+    return seqslam_cut(passing, budget)

@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from qcsa.admission.factors import FactorSet, SequenceInputs, proposal_factors
 from qcsa.admission.proposals import validate_proposals
+from qcsa.config import GateConfig
 from qcsa.scores import ScoreFile
 
 ROLE = "top1"
@@ -59,3 +61,10 @@ def top1_selection(gated: pd.DataFrame, *, gate: bool) -> tuple[pd.DataFrame, in
         raise ValueError(f"Top1 selects among its own proposals (role '{ROLE}') only")
     inserted = gated[gated["passed"]] if gate else gated
     return inserted.reset_index(drop=True), len(gated)
+
+
+def top1_factors(
+    proposals: pd.DataFrame, sequences: list[SequenceInputs], config: GateConfig, *, gate: bool
+) -> FactorSet:
+    """Top1+G-ICP factors over all sequences, with the gate's decision applied (``gate``) or ignored."""
+    return proposal_factors(proposals, sequences, config, lambda gated, _: top1_selection(gated, gate=gate))

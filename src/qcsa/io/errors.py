@@ -1,5 +1,9 @@
-"""The error every reader raises for malformed input."""
+"""The format errors of pipeline files: one base class, one subclass per kind of file."""
 
 
-class SequenceFormatError(ValueError):
-    """A sequence file does not follow the expected format; the message names the file."""
+class QcsaFormatError(ValueError):
+    """A file the pipeline reads does not follow its format; the message names the file."""
+
+
+class SequenceFormatError(QcsaFormatError):
+    """A sequence file or a data source's file does not follow the expected format; the message names the file."""

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qcsa.config import HeliprSourceConfig
 from qcsa.io.mulran import stamped_scan_files
 from qcsa.io.stream import StampedScanReader, read_records
 from qcsa.io.trajectory import Trajectory, read_tum
@@ -60,6 +61,13 @@ class HeliprReader(StampedScanReader):
         super().__init__(Path(folder), odometry, tolerance_s, voxel_m)
         self.sensor = sensor
         self.scan_files, self._stamps = stamped_scan_files(self.source / "LiDAR" / sensor)
+
+    @classmethod
+    def from_config(cls, source: HeliprSourceConfig, seq: str, odometry: Trajectory | None) -> HeliprReader:
+        """The reader of sequence ``seq`` (a folder under ``root``) of a ``kind: helipr`` source section."""
+        return cls(
+            Path(source.root) / seq, source.sensor, odometry, source.interpolation_tolerance_s, source.scan_voxel_m
+        )
 
     def scan_stamps(self) -> np.ndarray:
         return self._stamps.copy()

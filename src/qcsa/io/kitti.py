@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qcsa.config import KittiSourceConfig
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.stream import StampedScanReader, read_records
 from qcsa.io.trajectory import (
@@ -74,6 +75,11 @@ class KittiReader(StampedScanReader):
         self.scan_files = sorted(velodyne.glob("*.bin"))
         if not self.scan_files:
             raise SequenceFormatError(f"{velodyne}: no .bin scans")
+
+    @classmethod
+    def from_config(cls, source: KittiSourceConfig, seq: str, odometry: Trajectory | None) -> KittiReader:
+        """The reader of sequence ``seq`` of a ``kind: kitti`` source section."""
+        return cls(source.root, seq, odometry, source.interpolation_tolerance_s, source.scan_voxel_m)
 
     def scan_stamps(self) -> np.ndarray:
         path = self.folder / "times.txt"

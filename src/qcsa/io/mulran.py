@@ -17,12 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from qcsa.config import MulranSourceConfig
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.stream import StampedScanReader, read_records
 from qcsa.io.trajectory import (
     Trajectory,
     check_increasing,
     check_rotations,
+    euler_pose_matrix,
     matrices_to_poses,
     ns_to_seconds,
     parse_floats,
@@ -77,6 +79,17 @@ class MulranReader(StampedScanReader):
         super().__init__(Path(folder), odometry, tolerance_s, voxel_m)
         self.base_to_lidar = np.asarray(base_to_lidar, dtype=np.float64)
         self.scan_files, self._stamps = stamped_scan_files(self.source / "Ouster")
+
+    @classmethod
+    def from_config(cls, source: MulranSourceConfig, seq: str, odometry: Trajectory | None) -> MulranReader:
+        """The reader of sequence ``seq`` (a folder under ``root``) of a ``kind: mulran`` source section."""
+        return cls(
+            Path(source.root) / seq,
+            euler_pose_matrix(*source.base_to_lidar),
+            odometry,
+            source.interpolation_tolerance_s,
+            source.scan_voxel_m,
+        )
 
     def scan_stamps(self) -> np.ndarray:
         return self._stamps.copy()

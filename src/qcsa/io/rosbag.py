@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from qcsa.config import RosbagSourceConfig
 from qcsa.io.errors import SequenceFormatError
+from qcsa.io.sources import source_path
 from qcsa.io.stream import StampedScanReader
 from qcsa.io.trajectory import Trajectory, check_increasing, ns_to_seconds, read_trajectory
 
@@ -79,6 +81,20 @@ class RosbagReader(StampedScanReader):
         self.reference_format = reference_format
         if not self.source.exists():
             raise SequenceFormatError(f"{self.source}: bag not found")
+
+    @classmethod
+    def from_config(cls, source: RosbagSourceConfig, seq: str, odometry: Trajectory | None) -> RosbagReader:
+        """The reader of sequence ``seq`` of a ``kind: rosbag`` source section (bag and pose file per sequence)."""
+        return cls(
+            source_path(source, source.bag, seq),
+            source.topic,
+            source.stamp,
+            source_path(source, source.reference.file, seq),
+            source.reference.format,
+            odometry,
+            source.interpolation_tolerance_s,
+            source.scan_voxel_m,
+        )
 
     def _messages(self, deserialize: bool = True) -> Iterator[tuple[int, object]]:
         """(receive time ns, deserialised message or None) of every message on the topic, in bag order."""

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from qcsa.io.errors import SequenceFormatError
+from qcsa.io.files import read_parquet
 from qcsa.io.scans import ScanStore, open_scans
 from qcsa.poses import quaternion_to_yaw
 
@@ -81,13 +82,7 @@ def write_keyframes(table: pd.DataFrame, path: str | Path) -> None:
 
 def read_keyframes(path: str | Path) -> pd.DataFrame:
     """Read and validate ``keyframes.parquet``."""
-    path = Path(path)
-    if not path.is_file():
-        raise SequenceFormatError(f"{path}: keyframe table not found")
-    try:
-        table = pd.read_parquet(path)
-    except Exception as exc:  # pyarrow raises several types for unreadable files
-        raise SequenceFormatError(f"{path}: not a readable parquet file ({exc})") from None
+    table, _ = read_parquet(path, "keyframe table", SequenceFormatError)
     return validate_keyframes(table, path)
 
 

@@ -1,4 +1,7 @@
-"""Real-data sources from the configuration: which reader, which files, and the checked import."""
+"""Real-data sources from the configuration: the typed section, its files, and the checked import.
+
+The reader of a ``source.kind`` is found in ``qcsa.io.registry``.
+"""
 
 from __future__ import annotations
 
@@ -6,24 +9,11 @@ from pathlib import Path
 
 from pydantic import TypeAdapter
 
-from qcsa.config import (
-    HeliprSourceConfig,
-    KeyframeConfig,
-    KittiSourceConfig,
-    MulranSourceConfig,
-    RealSourceConfig,
-    RosbagSourceConfig,
-    SourceConfig,
-)
+from qcsa.config import KeyframeConfig, RealSourceConfig, SourceConfig
 from qcsa.io.errors import SequenceFormatError
-from qcsa.io.helipr import HeliprReader
 from qcsa.io.keyframes import select_keyframes
-from qcsa.io.kitti import KittiReader
-from qcsa.io.mulran import MulranReader
 from qcsa.io.reader import import_sequence
-from qcsa.io.rosbag import RosbagReader
 from qcsa.io.stream import StampedScanReader
-from qcsa.io.trajectory import Trajectory, euler_pose_matrix
 
 
 def parse_source(raw: dict) -> SourceConfig:
@@ -34,28 +24,6 @@ def parse_source(raw: dict) -> SourceConfig:
 def source_path(source: RealSourceConfig, template: str, seq: str) -> Path:
     """A per-sequence path of the source: ``template`` with ``{seq}`` filled in, relative to ``source.root``."""
     return Path(source.root) / template.format(seq=seq)
-
-
-def open_reader(source: RealSourceConfig, seq: str, odometry: Trajectory | None) -> StampedScanReader:
-    """The reader of sequence ``seq`` of a configured real-data source, joined with ``odometry`` (or None)."""
-    common = dict(odometry=odometry, tolerance_s=source.interpolation_tolerance_s, voxel_m=source.scan_voxel_m)
-    root = Path(source.root)
-    if isinstance(source, KittiSourceConfig):
-        return KittiReader(root, seq, **common)
-    if isinstance(source, MulranSourceConfig):
-        return MulranReader(root / seq, euler_pose_matrix(*source.base_to_lidar), **common)
-    if isinstance(source, HeliprSourceConfig):
-        return HeliprReader(root / seq, source.sensor, **common)
-    if isinstance(source, RosbagSourceConfig):
-        return RosbagReader(
-            source_path(source, source.bag, seq),
-            source.topic,
-            source.stamp,
-            source_path(source, source.reference.file, seq),
-            source.reference.format,
-            **common,
-        )
-    raise TypeError(f"not a real-data source: {type(source).__name__}")
 
 
 def stream_settings(raw: dict) -> dict:

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from qcsa.config import LlrTestConfig
+from qcsa.metrics import MetricsRecord, aggregate
 from qcsa.report.tables import Column, write_table
 
 #: Stage number and row label of each policy, in table order.
@@ -32,31 +34,40 @@ ABLATION_COLUMNS = [
 ]
 
 
-def ablation_rows(pooled: dict[str, list[dict]]) -> pd.DataFrame:
-    """Rows from each stage policy's pooled counts (one dict per descriptor with tp, fp, n_query_groups)."""
+def ablation_rows(records: dict[str, list[MetricsRecord]]) -> pd.DataFrame:
+    """Rows from each stage policy's metrics records (one per descriptor), counts summed over descriptors."""
     rows = []
-    for policy, entries in pooled.items():
+    for policy, entries in records.items():
         stage, variant = STAGES[policy]
-        tp = sum(int(e["tp"]) for e in entries)
-        fp = sum(int(e["fp"]) for e in entries)
-        groups = sum(int(e["n_query_groups"]) for e in entries)
-        acc = tp + fp
+        counts = aggregate([record.pooled for record in entries]).counts
         rows.append(
             {
                 "stage": stage,
                 "variant": variant,
                 "policy": policy,
-                "tp": tp,
-                "fp": fp,
-                "tp_fp": f"{tp}/{fp}",
-                "acc": acc,
-                "pair_P": tp / acc if acc else float("nan"),
-                "acc_q": acc / groups if groups else float("nan"),
-                "FA_1k": 1000.0 * fp / groups if groups else float("nan"),
-                "query_groups": groups,
+                "tp": counts.tp,
+                "fp": counts.fp,
+                "tp_fp": f"{counts.tp}/{counts.fp}",
+                "acc": counts.accepted,
+                "pair_P": counts.precision,
+                "acc_q": counts.accepted_per_query,
+                "FA_1k": counts.fa_per_1k,
+                "query_groups": counts.n_query_groups,
             }
         )
     return pd.DataFrame(rows)
+
+
+def ablation_caption(n_descriptors: int, tests: LlrTestConfig, delta: float) -> str:
+    """The LaTeX caption of Table V: the stages' tests and boundaries, and QCSA's delta."""
+    return (
+        f"Component ablation over {n_descriptors} descriptor families. Stages 1--3 admit retrieved pairs before "
+        f"geometry: a truncated SPRT along each candidate's paths with fixed boundaries {tests.accept_llr:g}/"
+        f"{tests.reject_llr:g} against the LOSO generic non-loop null (1) or the hard-negative null (2), "
+        f"then a pair-level LOSO quantile ($\\gamma={tests.pair_quantile_gamma:g}$) of the best segment score (3); "
+        f"Stage 4 is QCSA ($\\delta={delta:g}$) with the G-ICP gate. TP/FP over motion-cluster pairs; "
+        "Acc./q and FA/1k per query group."
+    )
 
 
 def write_ablation(rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from qcsa.io import planar_poses
+from qcsa.config import AliasingConfig
+from qcsa.io.sequence import planar_poses
 from qcsa.labels import ReferenceLabels
 from qcsa.metrics import ate_xy_rmse, max_xy_error
 from qcsa.poses import path_length
@@ -67,3 +68,15 @@ def dataset_summary(rows: pd.DataFrame) -> pd.DataFrame:
         has = queries > 0
         summary[column] = float(np.sum(rates[has] * queries[has]) / queries.sum()) if queries.sum() else np.nan
     return pd.DataFrame([summary])[rows.columns]
+
+
+def dataset_caption(dataset: str, aliasing: AliasingConfig) -> str:
+    """The LaTeX caption of the dataset table: what Odom. ATE and far top-1 measure."""
+    return (
+        f"Evaluation sequences of the {dataset.replace('_', ' ')} dataset. "
+        "Odom.\\ ATE is the odometry-only XY RMSE against the reference (All: mean over sequences; "
+        "Odom.\\ max: worst error); far top-1 is the share of queries with a true revisit "
+        f"(a keyframe within {aliasing.revisit_radius_m:g}\\,m beyond the exclusion) whose "
+        f"{aliasing.descriptor.replace('_', ' ')} top-1 lies on a wrong place more than "
+        f"{aliasing.wrong_far_m:g}\\,m away (All: pooled)."
+    )

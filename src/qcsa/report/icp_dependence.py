@@ -6,7 +6,7 @@ pair counted once, see :mod:`qcsa.metrics`), so P = TP / Adm.; ``factors``
 is the number of inserted loop factors (graph edges). ``wrong_meas`` counts
 the reference-positive factors whose G-ICP measurement is off the reference
 relative pose by the reference-loop tolerance or more, out of ``true_factors``
-(see :mod:`qcsa.admission.evaluation`).
+(see :mod:`qcsa.metrics`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from qcsa.admission.evaluation import pooled_counts
+from qcsa.config import GateConfig, LabelsConfig
+from qcsa.metrics import MetricsRecord, aggregate
+from qcsa.report.lib_sparse import loop_tolerance
 from qcsa.report.tables import Column
 
 ICP_DEPENDENCE_COLUMNS = [
@@ -48,14 +50,12 @@ AUDIT_ROWS = {
 }
 
 
-def icp_dependence_rows(rows: list[AuditRow], metrics: dict[str, list[dict]]) -> pd.DataFrame:
-    """One table row per audit row, from the metrics file contents of every descriptor of its policy."""
+def icp_dependence_rows(rows: list[AuditRow], records: dict[str, list[MetricsRecord]]) -> pd.DataFrame:
+    """One table row per audit row, from the metrics records of every descriptor of its policy."""
     table = []
     for audit in rows:
-        pooled = [pooled_counts(m) for m in metrics[audit.policy]]
-        counts, check = pooled[0]
-        for more_counts, more_check in pooled[1:]:
-            counts, check = counts + more_counts, check + more_check
+        total = aggregate([record.pooled for record in records[audit.policy]])
+        counts, check = total.counts, total.check
         table.append(
             {
                 "method": audit.method,
@@ -72,3 +72,16 @@ def icp_dependence_rows(rows: list[AuditRow], metrics: dict[str, list[dict]]) ->
             }
         )
     return pd.DataFrame(table)
+
+
+def icp_dependence_caption(n_descriptors: int, gate: GateConfig, labels: LabelsConfig) -> str:
+    """The LaTeX caption of Table II: what the gate-off and gate-on rows do and what each column counts."""
+    return (
+        f"ICP-dependence audit, aggregated over {n_descriptors} descriptors. The ``off'' rows insert "
+        "every selected pair with its G-ICP measurement, ignoring the fitness/RMSE gate; the ``on'' rows use "
+        f"the precision gate (fitness $\\geq$ {gate.fitness_min:g}, "
+        f"inlier RMSE $\\leq$ {gate.rmse_max_m:g}\\,m). "
+        "Adm., TP, FP: admitted motion-cluster pairs (repeated factors on one pair count once); Factors: "
+        "inserted loop factors; W.meas.: reference-positive factors whose measurement is off the reference "
+        f"relative pose by the reference-loop tolerance ({loop_tolerance(labels)}) or more."
+    )

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.evaluation import MeasurementCheck, pooled_counts
-from qcsa.metrics import FactorCounts
+from qcsa.config import GateConfig, LabelsConfig
+from qcsa.metrics import MetricsRecord, Summary, aggregate
 from qcsa.report.tables import escape_latex, format_cell
 
 #: Display names of the paper's descriptor families; other names are printed as they are.
@@ -75,9 +75,8 @@ POLICY_BLOCKS = {
 }
 
 
-def _row(
-    descriptor: str, policy: str, counts: FactorCounts, check: MeasurementCheck, ate_mean: float, ate_max: float
-) -> dict:
+def _row(descriptor: str, policy: str, summary: Summary) -> dict:
+    counts, check = summary.counts, summary.check
     return {
         "descriptor": descriptor,
         "policy": policy,
@@ -86,8 +85,8 @@ def _row(
         "R": counts.recall,
         "FA_1k": counts.fa_per_1k,
         "gicp_q": counts.gicp_per_query,
-        "ate_mean": ate_mean,
-        "ate_max": ate_max,
+        "ate_mean": summary.ate_mean_m,
+        "ate_max": summary.ate_max_m,
         "wrong_meas_share": check.wrong_share,
         "tp": counts.tp,
         "fp": counts.fp,
@@ -99,37 +98,50 @@ def _row(
     }
 
 
-def policy_rows(policy: str, entries: list[tuple[str, dict]]) -> list[dict]:
-    """One row per (descriptor, metrics file contents) of a policy, then its aggregate row (last)."""
-    pooled = [(d, *pooled_counts(m), m["pooled"]) for d, m in entries]
-    rows = [_row(d, policy, counts, check, s["ate_mean_m"], s["ate_max_m"]) for d, counts, check, s in pooled]
-    total_counts, total_check = pooled[0][1], pooled[0][2]
-    for _, counts, check, _ in pooled[1:]:
-        total_counts, total_check = total_counts + counts, total_check + check
-    ate_mean = float(np.mean([summary["ate_mean_m"] for *_, summary in pooled]))
-    ate_max = float(np.max([summary["ate_max_m"] for *_, summary in pooled]))
-    return [*rows, _row(AGGREGATE, policy, total_counts, total_check, ate_mean, ate_max)]
+def policy_rows(policy: str, records: list[MetricsRecord]) -> list[dict]:
+    """One row per descriptor's metrics record of a policy, then its aggregate row (last)."""
+    summaries = [record.pooled for record in records]
+    rows = [_row(record.descriptor, policy, summary) for record, summary in zip(records, summaries)]
+    return [*rows, _row(AGGREGATE, policy, aggregate(summaries))]
 
 
-def lib_sparse_rows(metrics: dict[tuple[str, str], dict], odometry: dict) -> pd.DataFrame:
-    """Tidy rows from metrics file contents keyed by (policy, descriptor) and the odometry metrics.
+def lib_sparse_rows(records: list[MetricsRecord], odometry: MetricsRecord) -> pd.DataFrame:
+    """Tidy rows from the metrics records of every (policy, descriptor) and the odometry record.
 
-    Rows come per policy (in key order): its descriptors, then its aggregate;
-    the odometry row is last (descriptor ``Aggregate``, counts NaN).
+    Rows come per policy (in order of first appearance): its descriptors, then
+    its aggregate; the odometry row is last (descriptor ``Aggregate``, counts NaN).
     """
     rows = []
-    for policy in dict.fromkeys(policy for policy, _ in metrics):
-        rows += policy_rows(policy, [(d, m) for (p, d), m in metrics.items() if p == policy])
+    for policy in dict.fromkeys(record.policy for record in records):
+        rows += policy_rows(policy, [record for record in records if record.policy == policy])
     odometry_row = dict.fromkeys(LIB_SPARSE_CSV_COLUMNS, np.nan)
     odometry_row |= {
         "descriptor": AGGREGATE,
         "policy": ODOMETRY,
         "edges": 0,
-        "ate_mean": odometry["pooled"]["ate_mean_m"],
-        "ate_max": odometry["pooled"]["ate_max_m"],
+        "ate_mean": odometry.pooled.ate_mean_m,
+        "ate_max": odometry.pooled.ate_max_m,
     }
     rows.append(odometry_row)
     return pd.DataFrame(rows, columns=list(LIB_SPARSE_CSV_COLUMNS))
+
+
+def loop_tolerance(labels: LabelsConfig) -> str:
+    """The reference-loop tolerance in LaTeX: "0.5\\,m or 10$^\\circ$"."""
+    return f"{labels.loop_max_distance_m:g}\\,m or {labels.loop_max_rotation_deg:g}$^\\circ$"
+
+
+def lib_sparse_caption(gate: GateConfig, labels: LabelsConfig) -> str:
+    """The LaTeX caption of Table I: units, what is counted, the reference-loop tolerance and the gate."""
+    return (
+        "Loop-factor admission and downstream SE(2) PGO outcome on the evaluation sequences. "
+        "Edges: inserted loop factors; P, R, FA/1k over 0.25\\,m motion-cluster pairs (repeated factors on one "
+        "cluster pair count once); ATE: XY RMSE, mean/worst over sequences, metres. "
+        "W.meas.: share of the reference-positive factors whose G-ICP measurement is off the reference "
+        f"relative pose by the reference-loop tolerance ({loop_tolerance(labels)}) or more. "
+        f"Gate: fitness $\\geq$ {gate.fitness_min:g}, inlier RMSE $\\leq$ {gate.rmse_max_m:g}\\,m "
+        f"(voxel {gate.voxel_m:g}\\,m, correspondences within {gate.max_correspondence_m:g}\\,m)."
+    )
 
 
 def _format(row: dict, cell: Cell) -> str:

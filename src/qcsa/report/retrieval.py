@@ -13,7 +13,7 @@ import pandas as pd  # noqa: E402
 
 from qcsa.calibration import likelihood_samples  # noqa: E402
 from qcsa.labels import ReferenceLabels  # noqa: E402
-from qcsa.report.tables import Column  # noqa: E402
+from qcsa.report.tables import Column, escape_latex  # noqa: E402
 from qcsa.scores import ScoreFile, retrieval_quality  # noqa: E402
 
 RETRIEVAL_COLUMNS = [
@@ -60,6 +60,18 @@ def retrieval_row(
         "extract_ms_per_scan": extract_ms_per_scan,
         "score_matrix_s": score_matrix_s,
     }
+
+
+def retrieval_caption(exclusion: int, revisit_radius_m: float, wrong_far_m: float, weights: dict[str, str]) -> str:
+    """The LaTeX caption of the retrieval table; ``weights`` names the checkpoint each learned family used."""
+    return (
+        "Top-1 retrieval per descriptor and sequence over the queries with a true revisit (an older "
+        f"keyframe beyond the {exclusion}-frame exclusion within {revisit_radius_m:g}\\,m). "
+        f"Far top-1: share of those queries whose top-1 lies more than {wrong_far_m:g}\\,m away. "
+        "Extract: descriptor time per scan; Scores: time of the full score matrix "
+        "(All: rates pooled over queries, mean extraction time, total score time)."
+        + "".join(f" Weights of {escape_latex(d)}: {escape_latex(w)}." for d, w in weights.items())
+    )
 
 
 def retrieval_summary(rows: pd.DataFrame) -> pd.DataFrame:

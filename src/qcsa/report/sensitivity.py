@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from qcsa.metrics import MetricsRecord  # noqa: E402
 from qcsa.report.lib_sparse import policy_rows  # noqa: E402
 from qcsa.report.tables import Column, latex_table  # noqa: E402
 
@@ -33,13 +34,22 @@ SENSITIVITY_COLUMNS = [
 PARAM_LABELS = {"delta": r"$\delta$", "horizon": "$h$"}
 
 
-def sensitivity_rows(variants: list[tuple[str, str, str, list[tuple[str, dict]]]]) -> pd.DataFrame:
-    """Rows from (param, value label, policy, [(descriptor, metrics file contents)]) in table order."""
+def sensitivity_rows(variants: list[tuple[str, str, str, list[MetricsRecord]]]) -> pd.DataFrame:
+    """Rows from (param, value label, policy, the policy's metrics record per descriptor) in table order."""
     rows = []
-    for param, value, policy, entries in variants:
-        aggregate = policy_rows(policy, entries)[-1]
+    for param, value, policy, records in variants:
+        aggregate = policy_rows(policy, records)[-1]
         rows.append({"param": param, "value": value, **{k: aggregate[k] for k in SENSITIVITY_CSV_COLUMNS[2:]}})
     return pd.DataFrame(rows, columns=list(SENSITIVITY_CSV_COLUMNS))
+
+
+def sensitivity_caption(n_descriptors: int) -> str:
+    """The LaTeX caption of Table III."""
+    return (
+        "Operating-point sensitivity of QCSA: rows vary one parameter at a time around the main setting "
+        f"and aggregate the {n_descriptors} descriptor families as Table~\\ref{{tab:lib_sparse}}'s aggregate row; "
+        "ATE is mean/worst-sequence XY RMSE, metres."
+    )
 
 
 def sensitivity_latex(rows: pd.DataFrame, caption: str, label: str = "tab:qcs_sensitivity") -> str:

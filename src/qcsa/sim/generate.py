@@ -18,7 +18,9 @@ import numpy as np
 from tqdm import tqdm
 
 from qcsa.config import KeyframeConfig, SimulationConfig
-from qcsa.io import RangeImageWriter, keyframe_table, select_keyframes, write_keyframes
+from qcsa.io.keyframes import select_keyframes
+from qcsa.io.scans import RangeImageWriter
+from qcsa.io.sequence import keyframe_table, write_keyframes
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry
 from qcsa.sim.route import Route, draw_route, sensor_poses

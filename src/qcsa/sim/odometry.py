@@ -8,7 +8,7 @@ import numpy as np
 from tqdm import tqdm
 
 from qcsa.config import DriftOdometryConfig, KissIcpOdometryConfig
-from qcsa.io import select_keyframes
+from qcsa.io.keyframes import select_keyframes
 from qcsa.poses import se2_compose, se2_integrate, se2_relative
 from qcsa.io.scans import points_from_range_image
 from qcsa.sim.lidar import RaycastLidar

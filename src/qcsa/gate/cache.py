@@ -3,19 +3,19 @@
 Snakemake deletes a job's declared outputs before it re-runs the job, so the
 registrations live in a cache file that is not a declared output:
 ``gate_cache/{descriptor}/{seq}/{key}.parquet``. The key is a short hash of
-the registration settings (backend, voxel size, correspondence distance,
-iteration cap) and of the sequence's scan files, so a cache is never reused
-for other scans or settings, and switching a setting back finds its old cache
-again. The gate thresholds are not part of the key: the decision is taken
-from the stored fitness and RMSE when factors are built.
+the registration settings (:func:`qcsa.gate.table.registration_settings`) and
+of the sequence's scan files, so a cache is never reused for other scans or
+settings, and switching a setting back finds its old cache again. The gate
+thresholds are not part of the key: the decision is taken from the stored
+fitness and RMSE when factors are built.
 
 A job requests the union of the proposals of all policies for its sequence,
-merges it into the cache with :func:`qcsa.gate.update_gate_table` (only pairs
-not yet in the cache are registered), writes the cache back atomically and
-returns the rows of the requested pairs, which become the declared
+merges it into the cache with :func:`update_gate_table` (only pairs not yet in
+the cache are registered), writes the cache back atomically and returns the
+rows of the requested pairs, which become the declared
 ``gate/{descriptor}/{seq}.parquet``. A cached pair requested with another
-initial yaw (the descriptor changed) is dropped from the cache and
-registered again.
+initial yaw (the descriptor changed) is dropped from the cache and registered
+again.
 """
 
 from __future__ import annotations
@@ -29,7 +29,17 @@ import pandas as pd
 
 from qcsa.admission.proposals import validate_proposals
 from qcsa.config import GateConfig
-from qcsa.gate import lookup, read_gate_table, update_gate_table, write_gate_table
+from qcsa.gate.registration import gate_pairs
+from qcsa.gate.table import (
+    SETTING_COLUMNS,
+    lookup,
+    read_gate_table,
+    registration_settings,
+    same_yaw,
+    unique_requests,
+    validate_gate_table,
+    write_gate_table,
+)
 from qcsa.io.scans import ScanStore
 
 #: Bytes read at a time when hashing scan files.
@@ -59,8 +69,51 @@ def scans_digest(folder: str | Path) -> str:
 
 def cache_key(scan_digest: str, config: GateConfig) -> str:
     """16 hex digits identifying the registration settings and the scans a cache belongs to."""
-    settings = f"{config.backend}|{config.voxel_m!r}|{config.max_correspondence_m!r}|{config.max_iterations}"
+    settings = "|".join(str(value) for value in registration_settings(config).values())
     return hashlib.sha256(f"{settings}|{scan_digest}".encode()).hexdigest()[:16]
+
+
+def update_gate_table(
+    existing: pd.DataFrame | None,
+    scans: ScanStore,
+    pairs: np.ndarray,
+    init_yaw: np.ndarray,
+    config: GateConfig,
+    *,
+    num_threads: int = 1,
+    progress: bool = True,
+) -> tuple[pd.DataFrame, int]:
+    """Merge the requested pairs into ``existing`` (None = empty); registers only pairs not yet in it.
+
+    Returns the merged table sorted by (q, t) and the number of newly registered
+    pairs. The existing rows must come from the same registration settings, and
+    a pair already present must be requested with the same initial yaw;
+    otherwise the cache is stale and a ValueError says so.
+    """
+    pairs, init_yaw = unique_requests(pairs, init_yaw, len(scans))
+    if existing is None or len(existing) == 0:
+        table = gate_pairs(scans, pairs, init_yaw, config, num_threads=num_threads, progress=progress)
+        return table, len(table)
+    existing = validate_gate_table(existing, "existing gate table")
+    settings = registration_settings(config)
+    stale = existing[list(SETTING_COLUMNS)].drop_duplicates()
+    if len(stale) != 1 or tuple(stale.iloc[0]) != tuple(settings.values()):
+        raise ValueError(
+            f"the existing gate table was registered with {stale.to_dict('records')}, "
+            f"the configuration asks for {settings}"
+        )
+    n_keyframes = max(len(scans), int(existing[["q", "t"]].to_numpy().max()) + 1)
+    key = pairs[:, 0] * n_keyframes + pairs[:, 1]
+    known_key = existing["q"].to_numpy() * n_keyframes + existing["t"].to_numpy()
+    known = np.isin(key, known_key)
+    known_yaw = existing.set_index(known_key)["init_yaw"].reindex(key[known]).to_numpy()
+    if not same_yaw(init_yaw[known], known_yaw).all():
+        raise ValueError("a pair already in the gate table is requested with a different initial yaw")
+    new = gate_pairs(
+        scans, pairs[~known], init_yaw[~known], config, num_threads=num_threads, progress=progress
+    )
+    merged = pd.concat([existing, new], ignore_index=True) if len(new) else existing
+    return merged.sort_values(["q", "t"], ignore_index=True), len(new)
 
 
 @dataclass(frozen=True)
@@ -98,7 +151,7 @@ def run_gate(
     if existing is not None and len(pairs):
         requested = pd.DataFrame({"q": pairs[:, 0], "t": pairs[:, 1], "yaw": init_yaw})
         both = existing[["q", "t", "init_yaw"]].reset_index().merge(requested, on=["q", "t"])
-        changed = ~((both["yaw"] == both["init_yaw"]) | (both["yaw"].isna() & both["init_yaw"].isna()))
+        changed = ~same_yaw(both["yaw"].to_numpy(), both["init_yaw"].to_numpy())
         n_stale = int(changed.sum())
         existing = existing.drop(index=both.loc[changed, "index"]).reset_index(drop=True)
     table, n_registered = update_gate_table(

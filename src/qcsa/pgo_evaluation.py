@@ -1,0 +1,118 @@
+"""From factors to outcomes: SE(2) pose graphs per sequence and their metrics (paper Sec. IV-B).
+
+A policy's factors of one sequence go into :func:`qcsa.pgo.optimize_pose_graph`
+with the odometry and the reference's first pose as the anchor; with no
+factors the graph returns the odometry itself (the odometry-only run). The
+trajectories become a trajectory table (:mod:`qcsa.trajectory_table`), the
+metrics one :class:`qcsa.metrics.MetricsRecord`: counts of the factors,
+their measurement check against the reference-loop tolerance
+(``labels.loop_max_distance_m`` in translation, ``labels.loop_max_rotation_deg``
+in rotation), ATE and the optimiser's effort, per sequence.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from qcsa.admission.factors import FactorSet
+from qcsa.config import LabelsConfig, PgoConfig
+from qcsa.io.sequence import planar_poses
+from qcsa.labels import ReferenceLabels
+from qcsa.metrics import (
+    MetricsRecord,
+    PgoStats,
+    SequenceMetrics,
+    ate_xy_rmse,
+    factor_counts,
+    max_xy_error,
+    measurement_check,
+)
+from qcsa.pgo import PgoResult, optimize_pose_graph
+from qcsa.trajectory_table import trajectory_rows
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class EvaluationSequence:
+    """One evaluation sequence: its keyframe table (reference and odometry poses) and reference labels."""
+
+    seq: str
+    keyframes: pd.DataFrame
+    labels: ReferenceLabels | None = None  # not needed by the odometry-only run
+
+
+def optimise_sequence(
+    factors: pd.DataFrame | None, odometry: np.ndarray, reference: np.ndarray, config: PgoConfig
+) -> PgoResult:
+    """The pose graph of one sequence: (N, 3) odometry plus the factors' SE(2) measurements (None: no
+    loop factors, the odometry-only run), anchored at the first of the (N, 3) reference poses."""
+    if factors is None:
+        pairs, measurements = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 3))
+    else:
+        pairs = factors[["q", "t"]].to_numpy(dtype=np.int64)
+        measurements = factors[["meas_x", "meas_y", "meas_yaw"]].to_numpy(dtype=np.float64)
+    return optimize_pose_graph(odometry, pairs, measurements, anchor=reference[0], config=config)
+
+
+def _trajectory_metrics(reference: np.ndarray, result: PgoResult) -> dict:
+    return {
+        "ate_m": ate_xy_rmse(reference[:, :2], result.poses[:, :2]),
+        "max_error_m": max_xy_error(reference[:, :2], result.poses[:, :2]),
+    }
+
+
+def evaluate_policy(
+    policy: str,
+    descriptor: str,
+    factor_set: FactorSet,
+    sequences: list[EvaluationSequence],
+    pgo_config: PgoConfig,
+    labels_config: LabelsConfig,
+) -> tuple[pd.DataFrame, MetricsRecord]:
+    """The optimised trajectories (trajectory table) and the metrics record of one (policy, descriptor)."""
+    trajectories, entries = [], {}
+    for sequence in sequences:
+        reference, odometry = planar_poses(sequence.keyframes, "ref"), planar_poses(sequence.keyframes, "odo")
+        factors = factor_set.of(sequence.seq)
+        n_query_groups, n_gate_evaluations = factor_set.counter(sequence.seq)
+        result = optimise_sequence(factors, odometry, reference, pgo_config)
+        counts = factor_counts(
+            sequence.labels,
+            factors[["q", "t"]].to_numpy(dtype=np.int64),
+            n_query_groups=n_query_groups,
+            n_gate_evaluations=n_gate_evaluations,
+        )
+        check = measurement_check(
+            factors["reference_positive"].to_numpy(),
+            factors["error_m"].to_numpy(),
+            factors["error_deg"].to_numpy(),
+            labels_config.loop_max_distance_m,
+            labels_config.loop_max_rotation_deg,
+        )
+        stats = PgoStats(
+            result.evaluations, result.iterations, result.budget_exhausted, result.initial_error, result.final_error
+        )
+        entries[sequence.seq] = SequenceMetrics(counts, check, **_trajectory_metrics(reference, result), pgo=stats)
+        trajectories.append(trajectory_rows(sequence.seq, result.poses))
+        log.info(
+            "%s/%s: %d factors, TP %d, FP %d, ATE %.3f m, %d evaluations%s",
+            descriptor, sequence.seq, counts.n_factors, counts.tp, counts.fp, entries[sequence.seq].ate_m,
+            result.evaluations, " (budget exhausted)" if result.budget_exhausted else "",
+        )  # fmt: skip
+    return pd.concat(trajectories, ignore_index=True), MetricsRecord(policy, descriptor, entries)
+
+
+def evaluate_odometry(sequences: list[EvaluationSequence], config: PgoConfig) -> tuple[pd.DataFrame, MetricsRecord]:
+    """The odometry-only trajectories (graphs without loop factors) and their ATE record."""
+    trajectories, entries = [], {}
+    for sequence in sequences:
+        reference, odometry = planar_poses(sequence.keyframes, "ref"), planar_poses(sequence.keyframes, "odo")
+        result = optimise_sequence(None, odometry, reference, config)
+        entries[sequence.seq] = SequenceMetrics(**_trajectory_metrics(reference, result))
+        trajectories.append(trajectory_rows(sequence.seq, result.poses))
+    return pd.concat(trajectories, ignore_index=True), MetricsRecord("odometry", None, entries)

@@ -1,0 +1,96 @@
+# Diagnostics of admission beside the paper's tables: calibration validity (does a_delta let a fraction delta
+# of held-out hard-negative queries trigger?) and the admission funnel of QCSA, Top1+G-ICP and SeqSLAM.
+# Needs common.smk (MAIN_HORIZON, qcsa_settings) and admission.smk (the factor and proposal files).
+
+# Funnel policies in row order (qcsa.diagnostics.funnel.FUNNEL_POLICIES); Top1 and SeqSLAM read their proposals.
+FUNNEL_POLICIES = ["qcsa", "top1", "seqslam"]
+FUNNEL_PROPOSAL_POLICIES = ["top1", "seqslam"]
+
+
+def config_keys(section, *keys):
+    """The named keys of one config section: a rule's params carry only what its job reads."""
+    return {key: config[section][key] for key in keys}
+
+
+rule calibration_validity:
+    """Held-out trigger rates of clear hard-negative and reference-positive queries per fold, family and delta."""
+    input:
+        # Descriptor outermost (params.descriptors), then sequence (params.sequences).
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        folds=expand(
+            f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz",
+            descriptor=DESCRIPTORS,
+            seq=SEQUENCES,
+        ),
+        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+    output:
+        tex=f"{PAPER_TABLES}/calibration_validity.tex",
+        csv=f"{RESULTS}/tables/calibration_validity.csv",
+        figure=f"{RESULTS}/figures/calibration_validity.png",
+    params:
+        dataset=DATASET,
+        sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
+        qcsa=qcsa_settings("delta", "directions", "horizon"),
+        sweeps=config_keys("sweeps", "delta"),
+        labels=config_keys("labels", "overlap_min_pairs", "overlap_max_gap"),
+        code=code("calibration_validity.py"),
+    log:
+        f"{LOGS}/calibration_validity.log",
+    message:
+        "--- Measuring calibration validity on the held-out folds."
+    script:
+        "../scripts/calibration_validity.py"
+
+
+rule admission_funnel:
+    """Stage counts of QCSA, Top1+G-ICP and SeqSLAM per family and pooled, checked against their factor files."""
+    input:
+        # Descriptor outermost (params.descriptors), then sequence (params.sequences), in these four lists.
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        folds=expand(
+            f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz",
+            descriptor=DESCRIPTORS,
+            seq=SEQUENCES,
+        ),
+        gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        # Policy outermost (params.policies, params.proposal_policies), then descriptor.
+        factors=expand(
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", policy=FUNNEL_POLICIES, descriptor=DESCRIPTORS
+        ),
+        proposals=expand(
+            f"{RESULTS}/proposals/{{policy}}/{{descriptor}}.parquet",
+            policy=FUNNEL_PROPOSAL_POLICIES,
+            descriptor=DESCRIPTORS,
+        ),
+        # Sequence order.
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+    output:
+        tex=f"{PAPER_TABLES}/admission_funnel.tex",
+        csv=f"{RESULTS}/tables/admission_funnel.csv",
+        figure=f"{RESULTS}/figures/admission_funnel.png",
+    params:
+        dataset=DATASET,
+        sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
+        policies=FUNNEL_POLICIES,
+        proposal_policies=FUNNEL_PROPOSAL_POLICIES,
+        qcsa=qcsa_settings("delta", "directions", "horizon", "representatives", "suppression_frames"),
+        gate=config["gate"],
+        labels=config_keys(
+            "labels",
+            "cluster_size_m",
+            "overlap_min_pairs",
+            "overlap_max_gap",
+            "loop_max_distance_m",
+            "loop_max_rotation_deg",
+        ),
+        diagnostics=config_keys("diagnostics", "near_miss_m"),
+        code=code("admission_funnel.py"),
+    log:
+        f"{LOGS}/admission_funnel.log",
+    message:
+        "--- Counting the admission funnel of QCSA, Top1+G-ICP and SeqSLAM."
+    script:
+        "../scripts/admission_funnel.py"

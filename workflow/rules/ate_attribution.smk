@@ -1,0 +1,71 @@
+# Where the worst ATE comes from (issue 13, Sec. 5): each run's graph rebuilt without its worst-measured factors,
+# without its harmful factors and optimised to convergence, and the summary table.
+# Needs pgo.smk (LIB_SPARSE_POLICIES, odometry_pgo) and same_budget.smk (SAME_BUDGET_POLICIES).
+
+# The policies of Tables I and IV, in that order.
+ATE_ATTRIBUTION_POLICIES = list(dict.fromkeys([*LIB_SPARSE_POLICIES, *SAME_BUDGET_POLICIES]))
+
+
+rule ate_attribution:
+    """ATE attribution of one policy for every descriptor: one CSV per descriptor, one row per sequence."""
+    input:
+        # Descriptor order is params.descriptors; sequence order params.sequences.
+        factors=expand(
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True
+        ),
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+    output:
+        expand(
+            f"{RESULTS}/diagnostics/ate_attribution/{{policy}}/{{descriptor}}.csv",
+            descriptor=DESCRIPTORS,
+            allow_missing=True,
+        ),
+    wildcard_constraints:
+        policy="|".join(ATE_ATTRIBUTION_POLICIES),
+    params:
+        sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
+        pgo=config["pgo"],
+        diagnostics=config["diagnostics"],
+        labels=config["labels"],
+        code=code("ate_attribution.py"),
+    log:
+        f"{LOGS}/ate_attribution/{{policy}}.log",
+    benchmark:
+        f"{BENCHMARKS}/ate_attribution/{{policy}}.tsv"
+    message:
+        "--- Attributing the {wildcards.policy} ATE to its worst factors."
+    script:
+        "../scripts/ate_attribution.py"
+
+
+rule ate_attribution_table:
+    """Per policy and family the worst sequence: ATE all, minus the worst factors, harmful removed, converged."""
+    input:
+        # Policy outermost, then descriptor (params.policies, params.descriptors).
+        runs=expand(
+            f"{RESULTS}/diagnostics/ate_attribution/{{policy}}/{{descriptor}}.csv",
+            policy=ATE_ATTRIBUTION_POLICIES,
+            descriptor=DESCRIPTORS,
+        ),
+        odometry=f"{RESULTS}/metrics/odometry.json",
+    output:
+        tex=f"{PAPER_TABLES}/ate_attribution.tex",
+        csv=f"{RESULTS}/tables/ate_attribution.csv",
+    params:
+        dataset=config["dataset"],
+        policies=ATE_ATTRIBUTION_POLICIES,
+        descriptors=DESCRIPTORS,
+        pgo=config["pgo"],
+        diagnostics=config["diagnostics"],
+        code=code("ate_attribution_table.py"),
+    log:
+        f"{LOGS}/ate_attribution_table.log",
+    message:
+        "--- Writing the ATE-attribution table."
+    script:
+        "../scripts/ate_attribution_table.py"
+
+
+localrules:
+    ate_attribution_table,

@@ -1,0 +1,52 @@
+"""The admission funnel (table + figure) of QCSA, Top1+G-ICP and SeqSLAM, checked against their factor files."""
+
+import pandas as pd
+from script_logging import log_to_rule_log
+
+from qcsa.admission.factors import FactorSet, SequenceInputs
+from qcsa.admission.proposals import read_proposals
+from qcsa.admission.qcsa import SegmentSettings
+from qcsa.calibration import FoldCalibration
+from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, QcsaConfig, validate_subset
+from qcsa.diagnostics.funnel import FunnelSettings, descriptor_funnels, funnel_table
+from qcsa.report.funnel import plot_funnel, write_funnel
+from qcsa.report.tables import escape_latex
+from qcsa.rule_inputs import keyed
+
+log = log_to_rule_log(snakemake)
+inputs, params = snakemake.input, snakemake.params
+qcsa, labels = validate_subset(QcsaConfig, params.qcsa), validate_subset(LabelsConfig, params.labels)
+settings = FunnelSettings(
+    SegmentSettings(qcsa.directions, tuple(qcsa.horizon), qcsa.representatives), qcsa.delta, qcsa.suppression_frames,
+    GateConfig.model_validate(params.gate), labels.cluster_size_m, labels.overlap_min_pairs, labels.overlap_max_gap,
+    labels.loop_max_distance_m, labels.loop_max_rotation_deg,
+    validate_subset(DiagnosticsConfig, params.diagnostics).near_miss_m,
+)  # fmt: skip
+descriptors, sequences = params.descriptors, params.sequences
+folds, scores, gate = (keyed(paths, descriptors, sequences) for paths in (inputs.folds, inputs.scores, inputs.gate))
+factors = keyed(inputs.factors, params.policies, descriptors)
+proposals = keyed(inputs.proposals, params.proposal_policies, descriptors)
+rows = []
+for d in descriptors:
+    rows += descriptor_funnels(
+        SequenceInputs.load_all(sequences, keyframes=inputs.keyframes, labels=inputs.labels,
+                                scores=[scores[d, s] for s in sequences], gate=[gate[d, s] for s in sequences]),
+        [FoldCalibration.load(folds[d, s]) for s in sequences],
+        {p: read_proposals(proposals[p, d]) for p in params.proposal_policies},
+        {p: FactorSet.load(factors[p, d]) for p in params.policies},
+        settings,
+        source=d,
+    )
+    log.info("%s: funnel recomputed and checked against the factor files of %s", d, params.policies)
+table = funnel_table(rows)
+with pd.option_context("display.width", 250, "display.max_columns", None):
+    log.info("\n%s", table.to_string(index=False))
+caption = (
+    f"Admission funnel on {escape_latex(params.dataset)}, every descriptor family and sequence pooled (QCSA at "
+    f"$\\delta={qcsa.delta:g}$, the main horizon; SeqSLAM cut to QCSA's budget): triggered queries by kind (a "
+    "reference-positive candidate path / all clear hard negatives / ambiguous / no path), representative pairs, "
+    "suppressed ones, G-ICP evaluations, passing ones, factors; false factors split into near misses (within "
+    f"{settings.near_miss_m:g} m, correct measurement), correctly measured reverse-direction revisits and wrong ones."
+)
+write_funnel(table, snakemake.output.tex, snakemake.output.csv, caption)
+plot_funnel(table, snakemake.output.figure)

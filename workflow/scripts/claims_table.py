@@ -1,0 +1,23 @@
+"""The claims table (LaTeX + CSV): the paper's Sec. V claims tested on this run's table CSVs."""
+
+import pandas as pd
+from script_logging import log_to_rule_log
+
+from qcsa.config import QcsaConfig
+from qcsa.report.claims import claim_rows, claims_caption, write_claims
+
+log = log_to_rule_log(snakemake)
+params = snakemake.params
+qcsa = QcsaConfig.model_validate(params.qcsa)
+# Inputs are named after the tables (qcsa.report.claims.TABLE_SOURCES); tables not built are absent.
+tables = {name: pd.read_csv(path) for name, path in snakemake.input.items()}
+log.info("tables: %s", ", ".join(tables))
+rows = claim_rows(tables)
+with pd.option_context("display.width", 250, "display.max_columns", None, "display.max_colwidth", 60):
+    log.info("\n%s", rows.to_string(index=False))
+write_claims(
+    rows,
+    snakemake.output.tex,
+    snakemake.output.csv,
+    caption=claims_caption(params.dataset, qcsa.delta, qcsa.horizon, params.descriptors, params.sequences),
+)
