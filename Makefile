@@ -1,16 +1,21 @@
 # Two commands on a fresh machine:
 #   make all    set up .venv (and libusb for Open3D) and run `snakemake -j2 all`
 #   make test   set up .venv and run the test suite
+#   make lint   set up .venv and check the code (ruff) and the rule files' format (snakefmt), as CI does
 VENV ?= .venv
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 
-.PHONY: all test setup
+.PHONY: all test lint setup
 
 all: setup
 	$(VENV)/bin/snakemake -j2 all
 
 test: setup
 	$(VENV)/bin/pytest
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/snakefmt --check Snakefile workflow/rules/
 
 setup: $(VENV)/.installed
 

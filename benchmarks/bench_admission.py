@@ -82,7 +82,12 @@ def main() -> None:
     timings = {}
     for name, run in (
         ("vectorised", vectorised),
-        ("per-query Python", lambda: per_query_algorithm_1(scores, score_file.topm_idx, llr_map, directions, horizon, exclusion, boundary)),
+        (
+            "per-query Python",
+            lambda: per_query_algorithm_1(
+                scores, score_file.topm_idx, llr_map, directions, horizon, exclusion, boundary
+            ),
+        ),
     ):
         best = np.inf
         for _ in range(args.repeats):

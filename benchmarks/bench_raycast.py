@@ -25,7 +25,8 @@ def main() -> None:
     started = time.perf_counter()
     world = build_library_world(sim.world)
     vertices, triangles = world.mesh()
-    print(f"world: {len(world.boxes)} boxes, {len(triangles)} triangles, built in {time.perf_counter() - started:.2f} s")
+    built_s = time.perf_counter() - started
+    print(f"world: {len(world.boxes)} boxes, {len(triangles)} triangles, built in {built_s:.2f} s")
     nodes = world.graph.nodes
     poses = np.column_stack([nodes[:, 0], nodes[:, 1], np.linspace(0, 2 * np.pi, len(nodes))])
     timings = {}

@@ -545,7 +545,6 @@ seqslam:
   # lies more than half this window away (OpenSeqSLAM's Rwindow; lower is a more distinctive match).
   uniqueness_window: 10
 
-# Sensitivity sweeps (Table III), one parameter at a time around the main point.
 # Diagnostics beside the paper's metrics (its P/R/FA definitions are unchanged): which factors harm the
 # graph, where admissions come from and what decides the worst ATE.
 diagnostics:
@@ -560,6 +559,7 @@ diagnostics:
   # ATE attribution: the optimiser's evaluation budget for the "run to convergence" ATE.
   converged_max_evaluations: 1000
 
+# Sensitivity sweeps (Table III), one parameter at a time around the main point.
 sweeps:
   # Values of delta.
   delta: [0.20, 0.25, 0.30, 0.35, 0.40]

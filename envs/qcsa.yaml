@@ -27,3 +27,5 @@ dependencies:
       - pytest==9.2.0
       - hypothesis==6.173.2
       - evo==1.38.1
+      - ruff==0.17.7
+      - snakefmt==2.1.0

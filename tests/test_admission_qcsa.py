@@ -52,7 +52,9 @@ def test_representative_table_carries_the_pair_scores_and_yaw():
     for i in range(9):
         scores[20 + i, 2 + i] = -3.0  # a forward loop (20+i, 2+i)
     score_file = ScoreFile.from_matrix("d", "s", "s", exclusion, scores, yaw, m=2)
-    table = representative_table(score_file, _identity_map(), directions=[1, -1], horizon=(5, 9), roles=["first", "middle", "last"])
+    table = representative_table(
+        score_file, _identity_map(), directions=[1, -1], horizon=(5, 9), roles=["first", "middle", "last"]
+    )
     rows = table[table["segment_id"] == 20]
     assert rows[["q", "t", "role"]].values.tolist() == [[20, 2, "first"], [24, 6, "middle"], [28, 10, "last"]]
     assert rows["score"].tolist() == [-3.0] * 3

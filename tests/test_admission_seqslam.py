@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from qcsa.gate.cache import gate_requests
 from qcsa.admission.proposals import PROPOSAL_COLUMNS
 from qcsa.admission.seqslam import (
     contrast_enhance,
@@ -16,6 +15,7 @@ from qcsa.admission.seqslam import (
 )
 from qcsa.admission.top1 import top1_proposals
 from qcsa.config import SeqSlamConfig
+from qcsa.gate.cache import gate_requests
 from qcsa.scores import ScoreFile, exclusion_mask
 
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
-
-import json
 
 from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, factor_rows, join_gate_results
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_proposals

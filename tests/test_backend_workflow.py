@@ -112,7 +112,8 @@ def test_backend_writes_tables_figures_and_metrics(runs):
     top1 = lib_sparse[lib_sparse["policy"] == "top1"]
     assert (top1["gicp_q"] == 1.0).all() and (top1["ate_mean"] > 0).all()
     icp = pd.read_csv(results / "tables" / "icp_dependence.csv")
-    assert icp[["method", "gate"]].to_numpy().tolist() == [["Top1", "off"], ["Top1", "on"], ["QCSA", "off"], ["QCSA", "on"]]
+    expected_rows = [["Top1", "off"], ["Top1", "on"], ["QCSA", "off"], ["QCSA", "on"]]
+    assert icp[["method", "gate"]].to_numpy().tolist() == expected_rows
     assert (icp["tp"] + icp["fp"] == icp["adm"]).all() and icp["adm"].iloc[0] >= icp["adm"].iloc[1]
     for name in ("lib_sparse", "icp_dependence"):
         assert r"\toprule" in (results / "paper_tables" / f"{name}.tex").read_text()
@@ -127,7 +128,7 @@ def test_backend_writes_tables_figures_and_metrics(runs):
 def test_second_policy_registers_only_pairs_never_gated(runs):
     workdir, before, after = runs
     results = workdir / RESULTS
-    for (descriptor, seq), (requested, registered, reused) in before["counters"].items():
+    for requested, registered, reused in before["counters"].values():
         assert registered == requested and reused == 0
     proposal_files = (results / "proposals").glob(f"*/{SECOND_DESCRIPTOR}.parquet")
     tables = {path.parent.name: read_proposals(path) for path in proposal_files}

@@ -1,8 +1,8 @@
 import copy
 import re
+import tomllib
 
 import pytest
-import tomllib
 import yaml
 
 from qcsa.config import ConfigError, validate_config

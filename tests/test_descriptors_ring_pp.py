@@ -56,7 +56,8 @@ def test_rotated_scan_scores_near_zero_with_the_right_yaw(k):
 @pytest.mark.parametrize("bev", ["features", "occupancy"])
 def test_batched_distances_equal_the_pairwise_function(bev):
     ring = make(bev=bev)
-    scans = [ring_pillars(seed) for seed in range(4)] + [rotated(ring_pillars(0), 2.2), ring_pillars(1) + [0.5, -0.3, 0.0]]
+    scans = [ring_pillars(seed) for seed in range(4)]
+    scans += [rotated(ring_pillars(0), 2.2), ring_pillars(1) + [0.5, -0.3, 0.0]]
     descriptors = np.stack([ring.compute(p) for p in scans])
     distance, yaw = ring.distances(descriptors, descriptors[::-1])
     for i, j in np.random.default_rng(5).integers(0, len(scans), (20, 2)):

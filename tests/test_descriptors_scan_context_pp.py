@@ -34,7 +34,13 @@ def test_polar_context_hand_case():
 
 def test_cartesian_context_hand_case():
     sc = make(
-        context="cartesian", cart_rows=4, cart_cols=4, cart_x_max_m=4.0, cart_y_max_m=4.0, height_offset_m=1.0, augment=2
+        context="cartesian",
+        cart_rows=4,
+        cart_cols=4,
+        cart_x_max_m=4.0,
+        cart_y_max_m=4.0,
+        height_offset_m=1.0,
+        augment=2,
     )
     context = sc.compute(np.array([[3.0, -1.0, 0.5], [-5.0, 0.0, 0.0]]))  # 2 m cells; the second point is outside
     expected = np.zeros((2, 4, 4), np.float32)

@@ -15,7 +15,9 @@ from tests.test_io_kitti import template_config
 
 START_NS = 1_692_000_000_000_000_000  # after the Aeva layout change
 # The File Player's struct formats (little-endian, packed) and their record sizes.
-STRUCTS = {"Ouster": ("<ffffIHHH", 26), "Velodyne": ("<ffffHf", 22), "Avia": ("<fffBBBL", 19), "Aeva": ("<ffffflBf", 29)}
+STRUCTS = {
+    "Ouster": ("<ffffIHHH", 26), "Velodyne": ("<ffffHf", 22), "Avia": ("<fffBBBL", 19), "Aeva": ("<ffffflBf", 29)
+}
 
 
 def lidar_poses(n: int) -> np.ndarray:
@@ -25,18 +27,23 @@ def lidar_poses(n: int) -> np.ndarray:
 def write_helipr_sequence(folder, sensor, stamps_ns, poses, points_per_scan, seed=0):
     """LiDAR/<sensor>/<t_ns>.bin scans packed with ``struct`` and LiDAR_GT/global_<sensor>_gt.txt."""
     rng = np.random.default_rng(seed)
-    fmt = STRUCTS[sensor][0] if not (sensor == "Aeva" and stamps_ns[0] <= AEVA_LAST_STAMP_WITHOUT_INTENSITY) else "<ffffflB"
+    without_intensity = sensor == "Aeva" and stamps_ns[0] <= AEVA_LAST_STAMP_WITHOUT_INTENSITY
+    fmt = "<ffffflB" if without_intensity else STRUCTS[sensor][0]
     scans_dir = folder / "LiDAR" / sensor
     scans_dir.mkdir(parents=True)
     scans = []
     for stamp, count in zip(stamps_ns, points_per_scan):
         xyz = rng.uniform(-30, 30, (count, 3)).astype(np.float32)
         extra = [(7,) * (len(fmt) - 4) for _ in range(count)]
-        (scans_dir / f"{stamp}.bin").write_bytes(b"".join(struct.pack(fmt, *p, *e) for p, e in zip(xyz.tolist(), extra)))
+        records = (struct.pack(fmt, *p, *e) for p, e in zip(xyz.tolist(), extra))
+        (scans_dir / f"{stamp}.bin").write_bytes(b"".join(records))
         scans.append(xyz)
     (folder / "LiDAR_GT").mkdir()
     quaternions = matrices_to_poses(poses)[:, 3:]
-    lines = [f"{s} {p[0, 3]} {p[1, 3]} {p[2, 3]} {q[1]} {q[2]} {q[3]} {q[0]}" for s, p, q in zip(stamps_ns, poses, quaternions)]
+    lines = [
+        f"{s} {p[0, 3]} {p[1, 3]} {p[2, 3]} {q[1]} {q[2]} {q[3]} {q[0]}"
+        for s, p, q in zip(stamps_ns, poses, quaternions)
+    ]
     (folder / "LiDAR_GT" / f"global_{sensor}_gt.txt").write_text("\n".join(lines) + "\n")
     return scans
 
@@ -77,7 +84,8 @@ def test_record_size_mismatch_names_the_scan(tmp_path):
     path = tmp_path / "Bridge01" / "LiDAR" / "Ouster" / f"{stamps[1]}.bin"
     path.write_bytes(path.read_bytes()[:-3])
     reader = HeliprReader(tmp_path / "Bridge01", "Ouster", None, 0.01, 0.0)
-    with pytest.raises(SequenceFormatError, match=rf"{stamps[1]}\.bin: 257 bytes is not a multiple of the 26-byte point record"):
+    message = rf"{stamps[1]}\.bin: 257 bytes is not a multiple of the 26-byte point record"
+    with pytest.raises(SequenceFormatError, match=message):
         list(reader.scans(np.arange(3)))
 
 
@@ -85,7 +93,8 @@ def test_missing_ground_truth_and_template(tmp_path, default_config):
     stamps = START_NS + 100_000_000 * np.arange(3)
     write_helipr_sequence(tmp_path / "Bridge02", "Ouster", stamps, lidar_poses(3), [10, 10, 10])
     (tmp_path / "Bridge02" / "LiDAR_GT" / "global_Ouster_gt.txt").unlink()
-    source = parse_source(validate_config(template_config("helipr.yaml", default_config, tmp_path)).model_dump()["source"])
+    config = validate_config(template_config("helipr.yaml", default_config, tmp_path))
+    source = parse_source(config.model_dump()["source"])
     reader = open_reader(source, "Bridge02", None)
     assert isinstance(reader, HeliprReader) and reader.sensor == "Ouster"
     with pytest.raises(SequenceFormatError, match=r"Bridge02/LiDAR_GT/global_Ouster_gt\.txt: file not found"):

@@ -145,7 +145,8 @@ def test_too_short_for_the_segment_horizon(kitti, tmp_path_factory):
     need = minimum_keyframes(25, 11)
     assert need == 36
     with pytest.raises(SequenceFormatError, match=r"sequences/00: 4 keyframes, too short for the segment horizon"):
-        import_real_sequence(reader, tmp_path_factory.mktemp("seq"), KeyframeConfig(min_translation_m=5.0, min_rotation_deg=90.0), need)
+        keyframes = KeyframeConfig(min_translation_m=5.0, min_rotation_deg=90.0)
+        import_real_sequence(reader, tmp_path_factory.mktemp("seq"), keyframes, need)
 
 
 def test_bin_size_must_be_a_multiple_of_the_record(kitti):
@@ -153,7 +154,8 @@ def test_bin_size_must_be_a_multiple_of_the_record(kitti):
     path = root / "sequences" / "00" / "velodyne" / "000003.bin"
     path.write_bytes(path.read_bytes()[:-4])
     reader = KittiReader(root, "00", _exact_odometry(poses, np.arange(12) * 0.1), 0.01, 0.0)
-    with pytest.raises(SequenceFormatError, match=r"000003\.bin: \d+ bytes is not a multiple of the 16-byte point record"):
+    message = r"000003\.bin: \d+ bytes is not a multiple of the 16-byte point record"
+    with pytest.raises(SequenceFormatError, match=message):
         list(reader.frames(np.arange(12)))
 
 
@@ -161,12 +163,17 @@ def test_bin_size_must_be_a_multiple_of_the_record(kitti):
     ("corrupt", "message"),
     [
         (lambda root: (root / "poses" / "00.txt").unlink(), r"poses/00\.txt: file not found"),
-        (lambda root: (root / "poses" / "00.txt").write_text("1 2 3\n"), r"poses/00\.txt: line 1 has 3 values, expected 12"),
+        (
+            lambda root: (root / "poses" / "00.txt").write_text("1 2 3\n"),
+            r"poses/00\.txt: line 1 has 3 values, expected 12",
+        ),
         (lambda root: (root / "poses" / "00.txt").write_bytes(b"\xff\xfe\x00"), r"poses/00\.txt: unreadable"),
         (lambda root: (root / "sequences/00/calib.txt").write_text("P0: 1 2\n"), r"calib\.txt: no 'Tr:' line"),
         (lambda root: (root / "sequences/00/times.txt").write_text("0.0\n0.1\n"), r"times\.txt: 2 stamps for 12 scans"),
         (
-            lambda root: (root / "sequences/00/times.txt").write_text("".join(f"{t}\n" for t in [0, 1, 2, 2.5, 2.4, 3, 4, 5, 6, 7, 8, 9])),
+            lambda root: (root / "sequences/00/times.txt").write_text(
+                "".join(f"{t}\n" for t in [0, 1, 2, 2.5, 2.4, 3, 4, 5, 6, 7, 8, 9])
+            ),
             r"times\.txt: timestamps not strictly increasing at line 5",
         ),
         (
@@ -174,7 +181,9 @@ def test_bin_size_must_be_a_multiple_of_the_record(kitti):
             r"poses/00\.txt: 1 poses for 12 scans",
         ),
         (
-            lambda root: (root / "poses" / "00.txt").write_text("1 0 0 0 0 1 0 0 0 0 1 0\n" + " ".join(["0"] * 12) + "\n"),
+            lambda root: (root / "poses" / "00.txt").write_text(
+                "1 0 0 0 0 1 0 0 0 0 1 0\n" + " ".join(["0"] * 12) + "\n"
+            ),
             r"poses/00\.txt: the pose at line 2 has no rotation matrix",
         ),
     ],

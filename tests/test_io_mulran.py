@@ -1,4 +1,5 @@
-"""MulRan reader: Ouster scans named by stamp, base poses interpolated at the scan stamps, the base -> LiDAR extrinsic."""
+"""MulRan reader: Ouster scans named by stamp, base poses interpolated at the scan stamps, the base -> LiDAR
+extrinsic."""
 
 from pathlib import Path
 
@@ -38,7 +39,9 @@ def write_mulran_sequence(folder, scan_seconds, pose_seconds, world, zeros_per_s
         records.astype("<f4").tofile(folder / "Ouster" / f"{START_NS + round(s * 1e9)}.bin")
         counts.append(len(local))
     poses = base_pose(pose_seconds)[:, :3, :].reshape(-1, 12)
-    lines = [f"{START_NS + round(s * 1e9)}," + ",".join(f"{v:.10f}" for v in row) for s, row in zip(pose_seconds, poses)]
+    lines = [
+        f"{START_NS + round(s * 1e9)}," + ",".join(f"{v:.10f}" for v in row) for s, row in zip(pose_seconds, poses)
+    ]
     (folder / "global_pose.csv").write_text("\n".join(lines) + "\n")
     return counts
 
@@ -53,7 +56,8 @@ def mulran(tmp_path):
 
 def _odometry(scan_seconds):
     lidar = base_pose(scan_seconds) @ EXTRINSIC
-    return Trajectory(Path("odometry.tum"), START_NS / 1e9 + scan_seconds, matrices_to_poses(np.linalg.inv(lidar[0]) @ lidar))
+    relative = matrices_to_poses(np.linalg.inv(lidar[0]) @ lidar)
+    return Trajectory(Path("odometry.tum"), START_NS / 1e9 + scan_seconds, relative)
 
 
 def test_reference_is_the_lidar_at_the_scan_stamps(mulran):
@@ -94,7 +98,8 @@ def test_bin_size_must_be_a_multiple_of_the_record(mulran):
     path = sorted((root / "KAIST01" / "Ouster").glob("*.bin"))[4]
     path.write_bytes(path.read_bytes() + b"\x00" * 6)
     reader = MulranReader(root / "KAIST01", EXTRINSIC, _odometry(scan_seconds), 0.03, 0.0)
-    with pytest.raises(SequenceFormatError, match=rf"{path.name}: \d+ bytes is not a multiple of the 16-byte point record"):
+    message = rf"{path.name}: \d+ bytes is not a multiple of the 16-byte point record"
+    with pytest.raises(SequenceFormatError, match=message):
         list(reader.frames(np.arange(1, 10)))
 
 
@@ -104,7 +109,8 @@ def test_pose_gap_beyond_the_tolerance(mulran):
     lines = csv.read_text().splitlines()
     csv.write_text("\n".join(lines[:6] + lines[14:]) + "\n")  # no poses between 0.30 s and 0.75 s
     reader = MulranReader(root / "KAIST01", EXTRINSIC, _odometry(scan_seconds), 0.03, 0.0)
-    with pytest.raises(SequenceFormatError, match=r"global_pose\.csv: no pose within 0\.03 s of the scan at .* \(frame 4; nearest pose 0\.113 s away\)"):
+    message = r"global_pose\.csv: no pose within 0\.03 s of the scan at .* \(frame 4; nearest pose 0\.113 s away\)"
+    with pytest.raises(SequenceFormatError, match=message):
         reader.poses()
 
 
@@ -118,9 +124,18 @@ def _swap_lines(path, a, b):
     ("corrupt", "message"),
     [
         (lambda seq: (seq / "global_pose.csv").unlink(), r"global_pose\.csv: file not found"),
-        (lambda seq: _swap_lines(seq / "global_pose.csv", 3, 4), r"global_pose\.csv: timestamps not strictly increasing at line 4"),
-        (lambda seq: (seq / "global_pose.csv").write_text("1.5,1,0,0,0,0,1,0,0,0,0,1,0\n"), r"global_pose\.csv: line 1 has no integer nanosecond stamp"),
-        (lambda seq: (seq / "Ouster" / "scan.bin").write_bytes(b""), r"Ouster: scan file scan\.bin is not named by its nanosecond stamp"),
+        (
+            lambda seq: _swap_lines(seq / "global_pose.csv", 3, 4),
+            r"global_pose\.csv: timestamps not strictly increasing at line 4",
+        ),
+        (
+            lambda seq: (seq / "global_pose.csv").write_text("1.5,1,0,0,0,0,1,0,0,0,0,1,0\n"),
+            r"global_pose\.csv: line 1 has no integer nanosecond stamp",
+        ),
+        (
+            lambda seq: (seq / "Ouster" / "scan.bin").write_bytes(b""),
+            r"Ouster: scan file scan\.bin is not named by its nanosecond stamp",
+        ),
     ],
 )
 def test_bad_files_are_named(mulran, corrupt, message):

@@ -37,8 +37,9 @@ def cloud_message(store, stamp_ns, points, float_code="f4", big_endian=False, fi
         records[axis] = points[:, "xyz".index(axis)]
     records["ring"] = np.arange(len(points)) % 2
     code = FLOAT32 if float_code == "f4" else FLOAT64
-    point_fields = [types["sensor_msgs/msg/PointField"](name=a, offset=i * size, datatype=code, count=1) for i, a in enumerate(fields)]
-    point_fields.append(types["sensor_msgs/msg/PointField"](name="ring", offset=4 * size, datatype=UINT16, count=1))
+    point_field = types["sensor_msgs/msg/PointField"]
+    point_fields = [point_field(name=a, offset=i * size, datatype=code, count=1) for i, a in enumerate(fields)]
+    point_fields.append(point_field(name="ring", offset=4 * size, datatype=UINT16, count=1))
     stamp = types["builtin_interfaces/msg/Time"](sec=int(stamp_ns // 10**9), nanosec=int(stamp_ns % 10**9))
     header_fields = {"stamp": stamp, "frame_id": "os_sensor"}
     if store is STORES["ros1"]:
@@ -92,14 +93,18 @@ def write_sequence(tmp_path, version, n=8, **cloud):
     scans = scene_scans(n)
     stamps = header_stamps(n)
     store = STORES[version]
-    write_bag(bag_path(tmp_path, version), version, [(s + LATENCY_NS, cloud_message(store, s, p, **cloud)) for s, p in zip(stamps, scans)])
+    messages = [(s + LATENCY_NS, cloud_message(store, s, p, **cloud)) for s, p in zip(stamps, scans)]
+    write_bag(bag_path(tmp_path, version), version, messages)
     write_tum(tmp_path / "reference.tum", stamps / 1e9, matrices_to_poses(lidar_poses(n)))
     return scans, stamps
 
 
-def reader_for(tmp_path, version, stamp="header", reference="reference.tum", reference_format="tum", odometry="reference"):
+def reader_for(
+    tmp_path, version, stamp="header", reference="reference.tum", reference_format="tum", odometry="reference"
+):
     odometry_trajectory = read_tum(tmp_path / "reference.tum") if odometry == "reference" else odometry
-    return RosbagReader(bag_path(tmp_path, version), TOPIC, stamp, tmp_path / reference, reference_format, odometry_trajectory, 0.03, 0.0)
+    bag = bag_path(tmp_path, version)
+    return RosbagReader(bag, TOPIC, stamp, tmp_path / reference, reference_format, odometry_trajectory, 0.03, 0.0)
 
 
 @pytest.mark.parametrize("version", ["ros1", "ros2"])
@@ -109,7 +114,8 @@ def test_points_and_poses_read_back(tmp_path, version):
     frame_ids, read_stamps, ref, odo = reader.poses()
     np.testing.assert_array_equal(frame_ids, np.arange(8))
     np.testing.assert_allclose(read_stamps, stamps / 1e9, atol=1e-6)
-    np.testing.assert_allclose(poses_to_matrices(ref), lidar_poses(8), atol=1e-5)  # float64 stamps near 1.7e9 s: 0.24 us
+    # float64 stamps near 1.7e9 s: 0.24 us
+    np.testing.assert_allclose(poses_to_matrices(ref), lidar_poses(8), atol=1e-5)
     np.testing.assert_allclose(poses_to_matrices(odo), lidar_poses(8), atol=1e-5)
     frames = list(reader.frames(np.array([0, 3, 7])))
     for frame in frames:
@@ -149,9 +155,12 @@ def test_kitti_format_reference_has_one_pose_per_message(tmp_path):
 def test_empty_and_missing_topics(tmp_path, version):
     write_bag(bag_path(tmp_path, version), version, [])
     write_tum(tmp_path / "reference.tum", np.array([0.0]), matrices_to_poses(lidar_poses(1)))
-    with pytest.raises(SequenceFormatError, match=rf"lib01(\.bag)?: topic '{TOPIC}' has no messages \(topics: \['{TOPIC}'\]\)"):
+    message = rf"lib01(\.bag)?: topic '{TOPIC}' has no messages \(topics: \['{TOPIC}'\]\)"
+    with pytest.raises(SequenceFormatError, match=message):
         reader_for(tmp_path, version).scan_stamps()
-    other = RosbagReader(bag_path(tmp_path, version), "/velodyne_points", "header", tmp_path / "reference.tum", "tum", None, 0.03, 0.0)
+    other = RosbagReader(
+        bag_path(tmp_path, version), "/velodyne_points", "header", tmp_path / "reference.tum", "tum", None, 0.03, 0.0
+    )
     with pytest.raises(SequenceFormatError, match=r"topic '/velodyne_points' has no messages"):
         other.scan_stamps()
 
@@ -160,9 +169,11 @@ def test_non_monotonic_header_stamps(tmp_path):
     scans = scene_scans(4)
     stamps = header_stamps(4)[[0, 2, 1, 3]]
     store = STORES["ros1"]
-    write_bag(tmp_path / "lib01.bag", "ros1", [(START_NS + i, cloud_message(store, s, p)) for i, (s, p) in enumerate(zip(stamps, scans))])
+    messages = [(START_NS + i, cloud_message(store, s, p)) for i, (s, p) in enumerate(zip(stamps, scans))]
+    write_bag(tmp_path / "lib01.bag", "ros1", messages)
     write_tum(tmp_path / "reference.tum", header_stamps(4) / 1e9, matrices_to_poses(lidar_poses(4)))
-    with pytest.raises(SequenceFormatError, match=rf"lib01\.bag: timestamps not strictly increasing at message of {TOPIC} 2"):
+    message = rf"lib01\.bag: timestamps not strictly increasing at message of {TOPIC} 2"
+    with pytest.raises(SequenceFormatError, match=message):
         reader_for(tmp_path, "ros1").poses()
 
 
@@ -171,14 +182,19 @@ def test_wrong_type_missing_field_and_missing_bag(tmp_path):
     text = store.types["std_msgs/msg/String"](data="not a cloud")
     write_bag(tmp_path / "lib01", "ros2", [(START_NS, text)], msgtype="std_msgs/msg/String")
     write_tum(tmp_path / "reference.tum", np.array([0.0]), matrices_to_poses(lidar_poses(1)))
-    with pytest.raises(SequenceFormatError, match=r"lib01: topic '/os_cloud_node/points' carries \['std_msgs/msg/String'\], expected sensor_msgs/msg/PointCloud2"):
+    message = (
+        r"lib01: topic '/os_cloud_node/points' carries \['std_msgs/msg/String'\], expected sensor_msgs/msg/PointCloud2"
+    )
+    with pytest.raises(SequenceFormatError, match=message):
         reader_for(tmp_path, "ros2").scan_stamps()
 
     flat = tmp_path / "flat"
     flat.mkdir()
     write_bag(flat / "lib01", "ros2", [(START_NS, cloud_message(store, START_NS, scene_scans(1)[0], fields="xy"))])
-    with pytest.raises(SequenceFormatError, match=r"lib01 \[/os_cloud_node/points message 0\]: PointCloud2 without field\(s\) \['z'\]"):
-        list(RosbagReader(flat / "lib01", TOPIC, "header", tmp_path / "reference.tum", "tum", None, 0.03, 0.0).scans([0]))
+    message = r"lib01 \[/os_cloud_node/points message 0\]: PointCloud2 without field\(s\) \['z'\]"
+    with pytest.raises(SequenceFormatError, match=message):
+        flat_reader = RosbagReader(flat / "lib01", TOPIC, "header", tmp_path / "reference.tum", "tum", None, 0.03, 0.0)
+        list(flat_reader.scans([0]))
     with pytest.raises(SequenceFormatError, match=r"lib05\.bag: bag not found"):
         RosbagReader(tmp_path / "lib05.bag", TOPIC, "header", tmp_path / "reference.tum", "tum", None, 0.03, 0.0)
 
@@ -193,7 +209,8 @@ def test_template_paths(tmp_path, default_config, monkeypatch):
     write_sequence(tmp_path, "ros1", n=3)
     (tmp_path / "lib01").mkdir()
     (tmp_path / "reference.tum").rename(tmp_path / "lib01" / "reference.tum")
-    source = parse_source(validate_config(template_config("snulib.yaml", default_config, tmp_path)).model_dump()["source"])
+    config = validate_config(template_config("snulib.yaml", default_config, tmp_path))
+    source = parse_source(config.model_dump()["source"])
     reader = open_reader(source, "lib01", None)
     assert isinstance(reader, RosbagReader) and reader.topic == TOPIC
     assert reader.reference_file == tmp_path / "lib01" / "reference.tum"

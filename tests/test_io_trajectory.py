@@ -70,14 +70,20 @@ def test_kitti_file_has_no_stamps_and_one_pose_per_scan(tmp_path):
 
 
 def test_matrix_pose_round_trip():
-    matrices = np.stack([euler_pose_matrix(*np.random.default_rng(i).normal(size=3), *np.random.default_rng(i).uniform(-180, 180, 3)) for i in range(10)])
+    matrices = np.stack(
+        [
+            euler_pose_matrix(*np.random.default_rng(i).normal(size=3), *np.random.default_rng(i).uniform(-180, 180, 3))
+            for i in range(10)
+        ]
+    )
     np.testing.assert_allclose(poses_to_matrices(matrices_to_poses(matrices)), matrices, atol=1e-12)
     assert (matrices_to_poses(matrices)[:, 3] >= 0).all()
 
 
 def test_interpolation_hand_case():
     # From the origin facing +x to (2, 4, 0) facing +y over 2 s: at 0.5 s a quarter of the way, yaw 22.5 deg.
-    trajectory = Trajectory(Path("hand.tum"), np.array([0.0, 2.0]), _poses([[0, 0, 0], [2, 4, 0]], yaw_to_quaternion(np.deg2rad([0, 90]))))
+    waypoints = _poses([[0, 0, 0], [2, 4, 0]], yaw_to_quaternion(np.deg2rad([0, 90])))
+    trajectory = Trajectory(Path("hand.tum"), np.array([0.0, 2.0]), waypoints)
     poses, inside = interpolate(trajectory, np.array([0.5, 2.0]), 1.0)
     np.testing.assert_allclose(poses[0, :3], [0.5, 1.0, 0.0])
     np.testing.assert_allclose(poses[0, 3:], yaw_to_quaternion(np.deg2rad([22.5]))[0], atol=1e-12)
@@ -98,7 +104,8 @@ def test_slerp_matches_scipy_and_takes_the_short_arc():
 
 
 def test_scans_outside_the_time_range_are_dropped():
-    trajectory = Trajectory(Path("t.tum"), np.array([1.0, 2.0, 3.0]), _poses(np.zeros((3, 3)), yaw_to_quaternion(np.zeros(3))))
+    waypoints = _poses(np.zeros((3, 3)), yaw_to_quaternion(np.zeros(3)))
+    trajectory = Trajectory(Path("t.tum"), np.array([1.0, 2.0, 3.0]), waypoints)
     poses, inside = interpolate(trajectory, np.array([0.5, 1.0, 1.5, 3.0, 3.01]), 0.6)
     np.testing.assert_array_equal(inside, [False, True, True, True, False])
     assert np.isnan(poses[~inside]).all() and np.isfinite(poses[inside]).all()
@@ -108,7 +115,8 @@ def test_a_scan_far_from_every_pose_is_an_error():
     stamps = np.array([0.0, 0.1, 5.0, 5.1])
     trajectory = Trajectory(Path("/data/gap.tum"), stamps, _poses(np.zeros((4, 3)), yaw_to_quaternion(np.zeros(4))))
     interpolate(trajectory, np.array([0.15, 4.85]), 0.2)  # 0.05 s and 0.15 s from a pose
-    with pytest.raises(SequenceFormatError, match=r"/data/gap\.tum: no pose within 0\.2 s of the scan at 2\.5 s \(frame 1; nearest pose 2\.400 s away\)"):
+    message = r"/data/gap\.tum: no pose within 0\.2 s of the scan at 2\.5 s \(frame 1; nearest pose 2\.400 s away\)"
+    with pytest.raises(SequenceFormatError, match=message):
         interpolate(trajectory, np.array([0.05, 2.5]), 0.2)
 
 
@@ -152,7 +160,8 @@ class _ListReader(StampedScanReader):
 
     def reference(self):
         stamps = np.arange(2.0, 12.0)
-        return Trajectory(Path("ref.tum"), stamps, _poses(np.column_stack([stamps, np.zeros((10, 2))]), yaw_to_quaternion(np.full(10, np.pi / 6))))
+        poses = _poses(np.column_stack([stamps, np.zeros((10, 2))]), yaw_to_quaternion(np.full(10, np.pi / 6)))
+        return Trajectory(Path("ref.tum"), stamps, poses)
 
     def raw_scans(self, indices):
         for i in indices:
@@ -161,7 +170,8 @@ class _ListReader(StampedScanReader):
 
 def test_joined_reader_drops_counts_and_anchors_odometry():
     # Odometry from its own origin, rotated: moving along its y axis at 2 m/s.
-    odometry = Trajectory(Path("odo.tum"), np.arange(10.0), _poses(np.column_stack([np.zeros(10), 2 * np.arange(10.0), np.zeros(10)]), yaw_to_quaternion(np.full(10, np.pi / 2))))
+    xyz = np.column_stack([np.zeros(10), 2 * np.arange(10.0), np.zeros(10)])
+    odometry = Trajectory(Path("odo.tum"), np.arange(10.0), _poses(xyz, yaw_to_quaternion(np.full(10, np.pi / 2))))
     reader = _ListReader(Path("bag"), odometry, 0.01, 0.0)
     frame_ids, stamps, ref, odo = reader.poses()
     np.testing.assert_array_equal(frame_ids, np.arange(2, 10))
@@ -179,6 +189,10 @@ def test_joined_reader_drops_counts_and_anchors_odometry():
 
 
 def test_joined_reader_with_no_overlap_names_both_files():
-    odometry = Trajectory(Path("odo.tum"), np.array([20.0, 21.0]), _poses(np.zeros((2, 3)), yaw_to_quaternion(np.zeros(2))))
-    with pytest.raises(SequenceFormatError, match=r"bag: no scan lies within the time range of both the reference \(ref\.tum\) and the odometry \(odo\.tum\)"):
+    poses = _poses(np.zeros((2, 3)), yaw_to_quaternion(np.zeros(2)))
+    odometry = Trajectory(Path("odo.tum"), np.array([20.0, 21.0]), poses)
+    message = (
+        r"bag: no scan lies within the time range of both the reference \(ref\.tum\) and the odometry \(odo\.tum\)"
+    )
+    with pytest.raises(SequenceFormatError, match=message):
         _ListReader(Path("bag"), odometry, 0.01, 0.0).poses()

@@ -38,7 +38,8 @@ def test_se2_relative_compose_integrate_agree():
     np.testing.assert_allclose(se2_compose(poses[:-1], deltas), poses[1:], atol=1e-9)
     np.testing.assert_allclose(se2_integrate(poses[0], deltas), poses, atol=1e-9)
     # Hand case: one metre forward after facing +y lands at (0, 1).
-    np.testing.assert_allclose(se2_compose(np.array([0, 0, np.pi / 2]), np.array([1, 0, 0])), [0, 1, np.pi / 2], atol=1e-12)
+    forward = se2_compose(np.array([0, 0, np.pi / 2]), np.array([1, 0, 0]))
+    np.testing.assert_allclose(forward, [0, 1, np.pi / 2], atol=1e-12)
 
 
 def test_relative_pose_error_and_se2_projection():

@@ -19,7 +19,11 @@ def _analytic_ranges(lidar: RaycastLidar, pose) -> np.ndarray:
     origin = np.array([x, y, lidar.cfg.mount_height_m])
     d = beam_directions(lidar.elevation, lidar.azimuth)
     world = np.stack(
-        [np.cos(yaw) * d[..., 0] - np.sin(yaw) * d[..., 1], np.sin(yaw) * d[..., 0] + np.cos(yaw) * d[..., 1], d[..., 2]],
+        [
+            np.cos(yaw) * d[..., 0] - np.sin(yaw) * d[..., 1],
+            np.sin(yaw) * d[..., 0] + np.cos(yaw) * d[..., 1],
+            d[..., 2],
+        ],
         axis=-1,
     )
     with np.errstate(divide="ignore"):

@@ -32,7 +32,8 @@ def test_route_has_the_requested_length_spacing_and_speed():
     steps = np.diff(s)
     assert np.abs(steps - SIM.route.sample_spacing_m).max() < 0.2 * SIM.route.sample_spacing_m
     speed = steps / np.diff(route.stamps)
-    low, high = SIM.route.speed_mps * (1 - SIM.route.speed_variation), SIM.route.speed_mps * (1 + SIM.route.speed_variation)
+    low = SIM.route.speed_mps * (1 - SIM.route.speed_variation)
+    high = SIM.route.speed_mps * (1 + SIM.route.speed_variation)
     assert speed.min() > 0.95 * low and speed.max() < 1.05 * high and speed.max() - speed.min() > 0.1
     # Yaw follows the direction of travel.
     heading = np.arctan2(np.diff(route.poses[:, 1]), np.diff(route.poses[:, 0]))

@@ -7,7 +7,6 @@ data: velodyne bins, times.txt, a hand-made calib.txt and camera-0 poses. Odomet
 KISS-ICP's, as in the template.
 """
 
-import copy
 import re
 import subprocess
 import sys
@@ -61,7 +60,9 @@ def lane_poses(arc: np.ndarray) -> np.ndarray:
         x0, y0, heading = starts[side]
         on_straight = (arc >= offset) & (arc < offset + straights[side])
         d = arc[on_straight] - offset
-        poses[on_straight] = np.column_stack([x0 + d * np.cos(heading), y0 + d * np.sin(heading), np.full(len(d), heading)])
+        poses[on_straight] = np.column_stack(
+            [x0 + d * np.cos(heading), y0 + d * np.sin(heading), np.full(len(d), heading)]
+        )
         offset += straights[side]
         on_corner = (arc >= offset) & (arc < offset + corner)
         angle = heading - 0.5 * np.pi + (arc[on_corner] - offset) / r
@@ -72,7 +73,8 @@ def lane_poses(arc: np.ndarray) -> np.ndarray:
 
 
 def write_kitti_dataset(root, default_config) -> dict[str, np.ndarray]:
-    """Ray-cast every route of ROUTES into a KITTI layout under ``root``; returns the (N, 4, 4) LiDAR poses per sequence."""
+    """Ray-cast every route of ROUTES into a KITTI layout under ``root``; returns the (N, 4, 4) LiDAR poses per
+    sequence."""
     lidar_cfg = LidarConfig.model_validate({**default_config["simulation"]["lidar"], "beams": 16, "columns": 256})
     lidar = RaycastLidar(*box_mesh(SCENE), lidar_cfg)
     rng = np.random.default_rng(0)
@@ -86,7 +88,9 @@ def write_kitti_dataset(root, default_config) -> dict[str, np.ndarray]:
         for pose in planar:
             points = points_from_range_image(lidar.scan(pose, rng), lidar.elevation, lidar.azimuth)
             scans.append(np.column_stack([points, np.full(len(points), 0.5, np.float32)]))
-        poses[seq] = np.stack([euler_pose_matrix(x, y, lidar_cfg.mount_height_m, 0, 0, np.rad2deg(t)) for x, y, t in planar])
+        poses[seq] = np.stack(
+            [euler_pose_matrix(x, y, lidar_cfg.mount_height_m, 0, 0, np.rad2deg(t)) for x, y, t in planar]
+        )
         write_kitti_sequence(root, seq, poses[seq], scans, travelled / SPEED_MPS)
     return poses
 
@@ -141,7 +145,8 @@ def test_a_user_odometry_file_replaces_kiss_icp(tmp_path, kitti_dataset):
     root, _, default_config = kitti_dataset
     overlay = write_overlay(tmp_path, root, default_config)
     values = yaml.safe_load(overlay.read_text())
-    values["source"]["odometry"] = {"kind": "file", "file": str(tmp_path / "aloam" / "{seq}.tum")}  # absolute: root not prefixed
+    # absolute: root not prefixed
+    values["source"]["odometry"] = {"kind": "file", "file": str(tmp_path / "aloam" / "{seq}.tum")}
     overlay.write_text(yaml.safe_dump(values))
     target = f"results/{DATASET}/sequences/00/keyframes.parquet"
     missing = snakemake(tmp_path, overlay, "-n", target)

@@ -345,7 +345,9 @@ def calibrate_fold(
     if not calibration:
         raise ValueError(f"fold {test_seq}: no calibration sequences (LOSO needs at least two sequences)")
     positive, hard_negative, generic = (np.concatenate([samples[name][k] for name in names]) for k in range(3))
-    fit = dict(clip=clip, grid_points=grid_points, min_samples=min_samples, min_bandwidth_fraction=min_bandwidth_fraction)
+    fit = dict(
+        clip=clip, grid_points=grid_points, min_samples=min_samples, min_bandwidth_fraction=min_bandwidth_fraction
+    )
     hn_map, hn_warnings = fit_llr_map(positive, hard_negative, **fit)
     generic_map, generic_warnings = fit_llr_map(positive, generic, **fit)
     maxima, statistics = [], []

@@ -187,8 +187,8 @@ class WorldConfig(Section):
     @model_validator(mode="after")
     def _geometry(self) -> "WorldConfig":
         ranges = (
-            "book_width_m", "book_height_fraction", "book_run_length", "book_depth_m", "gap_run_m", "object_footprint_m",
-            "object_height_m", "landmark_footprint_m", "landmark_height_m", "top_item_size_m",
+            "book_width_m", "book_height_fraction", "book_run_length", "book_depth_m", "gap_run_m",
+            "object_footprint_m", "object_height_m", "landmark_footprint_m", "landmark_height_m", "top_item_size_m",
             "wall_feature_length_m", "wall_feature_depth_m", "wall_feature_height_m",
             "ceiling_fixture_length_m", "ceiling_fixture_width_m", "ceiling_fixture_drop_m",
         )
@@ -464,7 +464,8 @@ class PipelineConfig(Section):
     def _sequences(self) -> "PipelineConfig":
         if self.aliasing.descriptor not in self.descriptors:
             raise ValueError(
-                f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of descriptors: {sorted(self.descriptors)}"
+                f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of descriptors: "
+                f"{sorted(self.descriptors)}"
             )
         untrained = [
             name

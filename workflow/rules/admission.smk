@@ -18,11 +18,11 @@ rule top1_proposals:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
     output:
         f"{RESULTS}/proposals/top1/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/top1_proposals/{{descriptor}}.log",
     params:
         sequences=SEQUENCES,
         code=code("top1_proposals.py"),
-    log:
-        f"{LOGS}/top1_proposals/{{descriptor}}.log",
     message:
         "--- Proposing the Top1 pairs of {wildcards.descriptor}."
     script:
@@ -40,6 +40,8 @@ rule top1_factors:
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/top1_factors/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(TOP1_FACTOR_POLICIES),
     params:
@@ -47,8 +49,6 @@ rule top1_factors:
         gate_on=lambda wc: TOP1_FACTOR_POLICIES[wc.policy],
         gate=config["gate"],
         code=code("top1_factors.py"),
-    log:
-        f"{LOGS}/top1_factors/{{policy}}/{{descriptor}}.log",
     message:
         "--- Selecting the {wildcards.policy} factors of {wildcards.descriptor}."
     script:
@@ -67,6 +67,8 @@ rule qcsa_proposals:
         ),
     output:
         f"{RESULTS}/proposals/{{policy}}/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/qcsa_proposals/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(QCSA_PROPOSALS.values()),
     params:
@@ -74,8 +76,6 @@ rule qcsa_proposals:
         qcsa=lambda wc: qcsa_settings("directions", "representatives", horizon=HORIZONS[proposal_horizon(wc.policy)]),
         loosest_delta=LOOSEST_DELTA,
         code=code("qcsa_proposals.py"),
-    log:
-        f"{LOGS}/qcsa_proposals/{{policy}}/{{descriptor}}.log",
     message:
         "--- Proposing the {wildcards.policy} representative pairs of {wildcards.descriptor}."
     script:
@@ -87,7 +87,8 @@ rule qcsa_factors:
     input:
         # Descriptor outermost (params.descriptors), then sequence (params.sequences), in every list.
         proposals=lambda wc: expand(
-            f"{RESULTS}/proposals/{QCSA_POLICIES[wc.policy]['proposals']}/{{descriptor}}.parquet", descriptor=DESCRIPTORS
+            f"{RESULTS}/proposals/{QCSA_POLICIES[wc.policy]['proposals']}/{{descriptor}}.parquet",
+            descriptor=DESCRIPTORS,
         ),
         folds=lambda wc: expand(
             f"{RESULTS}/calibration/{{descriptor}}/{QCSA_POLICIES[wc.policy]['horizon']}/fold-{{seq}}.npz",
@@ -100,6 +101,8 @@ rule qcsa_factors:
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         expand(f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True),
+    log:
+        f"{LOGS}/qcsa_factors/{{policy}}.log",
     wildcard_constraints:
         policy="|".join(QCSA_POLICIES),
     params:
@@ -107,13 +110,14 @@ rule qcsa_factors:
         descriptors=DESCRIPTORS,
         variant=lambda wc: QCSA_POLICIES[wc.policy],
         qcsa=lambda wc: qcsa_settings(
-            "directions", "representatives", "suppression_frames", horizon=HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]]
+            "directions",
+            "representatives",
+            "suppression_frames",
+            horizon=HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]],
         ),
         gate=config["gate"],
         labels=config["labels"],
         code=code("qcsa_factors.py"),
-    log:
-        f"{LOGS}/qcsa_factors/{{policy}}.log",
     message:
         "--- Admitting the {wildcards.policy} factors."
     script:
@@ -126,12 +130,12 @@ rule seqslam_proposals:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
     output:
         f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/seqslam_proposals/{{descriptor}}.log",
     params:
         sequences=SEQUENCES,
         seqslam=config["seqslam"],
         code=code("seqslam_proposals.py"),
-    log:
-        f"{LOGS}/seqslam_proposals/{{descriptor}}.log",
     message:
         "--- Matching the SeqSLAM sequences of {wildcards.descriptor}."
     script:
@@ -150,12 +154,12 @@ rule seqslam_factors:
         qcsa=qcsa_budget_factors,
     output:
         f"{RESULTS}/factors/seqslam/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/seqslam_factors/{{descriptor}}.log",
     params:
         sequences=SEQUENCES,
         gate=config["gate"],
         code=code("seqslam_factors.py"),
-    log:
-        f"{LOGS}/seqslam_factors/{{descriptor}}.log",
     message:
         "--- Selecting the SeqSLAM factors of {wildcards.descriptor}."
     script:
@@ -169,13 +173,13 @@ rule sparse_top1_factors:
         qcsa=qcsa_budget_factors,
     output:
         f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+    log:
+        f"{LOGS}/sparse_top1_factors/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(SPARSE_TOP1_POLICIES),
     params:
         sequences=SEQUENCES,
         code=code("sparse_top1_factors.py"),
-    log:
-        f"{LOGS}/sparse_top1_factors/{{policy}}/{{descriptor}}.log",
     message:
         "--- Cutting the {wildcards.policy} factors of {wildcards.descriptor} to the QCSA budget."
     script:
@@ -188,11 +192,15 @@ rule llr_stage:
         # Descriptor outermost (params.descriptors), then sequence (params.sequences), in the first two lists.
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
         folds=expand(
-            f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES
+            f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz",
+            descriptor=DESCRIPTORS,
+            seq=SEQUENCES,
         ),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         expand(f"{RESULTS}/llr_stages/{{stage}}/{{descriptor}}.json", descriptor=DESCRIPTORS, allow_missing=True),
+    log:
+        f"{LOGS}/llr_stage/{{stage}}.log",
     wildcard_constraints:
         stage="|".join(LLR_STAGES),
     params:
@@ -201,8 +209,6 @@ rule llr_stage:
         qcsa=qcsa_settings("directions", horizon=HORIZONS[MAIN_HORIZON]),
         llr_tests=config["llr_tests"],
         code=code("llr_stage.py"),
-    log:
-        f"{LOGS}/llr_stage/{{stage}}.log",
     message:
         "--- Running the {wildcards.stage} stage."
     script:

@@ -27,6 +27,8 @@ rule calibration_validity:
         tex=f"{PAPER_TABLES}/calibration_validity.tex",
         csv=f"{RESULTS}/tables/calibration_validity.csv",
         figure=f"{RESULTS}/figures/calibration_validity.png",
+    log:
+        f"{LOGS}/calibration_validity.log",
     params:
         dataset=DATASET,
         sequences=SEQUENCES,
@@ -35,8 +37,6 @@ rule calibration_validity:
         sweeps=config_keys("sweeps", "delta"),
         labels=config_keys("labels", "overlap_min_pairs", "overlap_max_gap"),
         code=code("calibration_validity.py"),
-    log:
-        f"{LOGS}/calibration_validity.log",
     message:
         "--- Measuring calibration validity on the held-out folds."
     script:
@@ -70,6 +70,8 @@ rule admission_funnel:
         tex=f"{PAPER_TABLES}/admission_funnel.tex",
         csv=f"{RESULTS}/tables/admission_funnel.csv",
         figure=f"{RESULTS}/figures/admission_funnel.png",
+    log:
+        f"{LOGS}/admission_funnel.log",
     params:
         dataset=DATASET,
         sequences=SEQUENCES,
@@ -88,8 +90,6 @@ rule admission_funnel:
         ),
         diagnostics=config_keys("diagnostics", "near_miss_m"),
         code=code("admission_funnel.py"),
-    log:
-        f"{LOGS}/admission_funnel.log",
     message:
         "--- Counting the admission funnel of QCSA, Top1+G-ICP and SeqSLAM."
     script:

@@ -17,19 +17,17 @@ rule calibration:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
-        expand(
-            f"{RESULTS}/calibration/{{descriptor}}/{{horizon}}/fold-{{seq}}.npz", seq=SEQUENCES, allow_missing=True
-        ),
+        expand(f"{RESULTS}/calibration/{{descriptor}}/{{horizon}}/fold-{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+    log:
+        f"{LOGS}/calibration/{{descriptor}}/{{horizon}}.log",
+    benchmark:
+        f"{BENCHMARKS}/calibration/{{descriptor}}/{{horizon}}.tsv"
     params:
         sequences=SEQUENCES,
         qcsa=lambda wc: qcsa_settings(*CALIBRATION_KEYS, horizon=HORIZONS[wc.horizon]),
         llr_tests=config["llr_tests"],
         labels=config["labels"],
         code=code("calibration.py"),
-    log:
-        f"{LOGS}/calibration/{{descriptor}}/{{horizon}}.log",
-    benchmark:
-        f"{BENCHMARKS}/calibration/{{descriptor}}/{{horizon}}.tsv"
     message:
         "--- Calibrating {wildcards.descriptor} ({wildcards.horizon}) leave-one-sequence-out."
     script:

@@ -28,6 +28,10 @@ if SOURCE["kind"] == "simulated":
         output:
             keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
             scans=directory(f"{RESULTS}/sequences/{{seq}}/scans"),
+        log:
+            f"{LOGS}/simulate_sequence/{{seq}}.log",
+        benchmark:
+            f"{BENCHMARKS}/simulate_sequence/{{seq}}.tsv"
         params:
             world=config["simulation"]["world"],
             world_seed=lambda wc: (
@@ -41,10 +45,6 @@ if SOURCE["kind"] == "simulated":
             odometry=config["simulation"]["odometry"],
             keyframes=config["keyframes"],
             code=code("simulate_sequence.py"),
-        log:
-            f"{LOGS}/simulate_sequence/{{seq}}.log",
-        benchmark:
-            f"{BENCHMARKS}/simulate_sequence/{{seq}}.tsv"
         message:
             "--- Simulating sequence {wildcards.seq}."
         script:
@@ -56,15 +56,15 @@ else:
         """KISS-ICP odometry of every scan of one real-data sequence (before keyframe selection)."""
         output:
             f"{RESULTS}/odometry/{{seq}}.tum",
-        params:
-            # What the result depends on (the script reads the whole source section from the config).
-            stream=stream_settings(SOURCE),
-            code=code("kiss_icp_odometry.py"),
-        threads: 2
         log:
             f"{LOGS}/kiss_icp_odometry/{{seq}}.log",
         benchmark:
             f"{BENCHMARKS}/kiss_icp_odometry/{{seq}}.tsv"
+        threads: 2
+        params:
+            # What the result depends on (the script reads the whole source section from the config).
+            stream=stream_settings(SOURCE),
+            code=code("kiss_icp_odometry.py"),
         message:
             "--- Running KISS-ICP on every scan of {wildcards.seq}."
         script:
@@ -77,16 +77,18 @@ else:
         output:
             keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
             scans=directory(f"{RESULTS}/sequences/{{seq}}/scans"),
-        params:
-            source=SOURCE,
-            odometry_format=lambda wc: "tum" if SOURCE["odometry"]["kind"] == "kiss_icp" else SOURCE["odometry"]["format"],
-            keyframes=config["keyframes"],
-            min_keyframes=min_keyframes,
-            code=code("import_sequence.py"),
         log:
             f"{LOGS}/import_sequence/{{seq}}.log",
         benchmark:
             f"{BENCHMARKS}/import_sequence/{{seq}}.tsv"
+        params:
+            source=SOURCE,
+            odometry_format=lambda wc: (
+                "tum" if SOURCE["odometry"]["kind"] == "kiss_icp" else SOURCE["odometry"]["format"]
+            ),
+            keyframes=config["keyframes"],
+            min_keyframes=min_keyframes,
+            code=code("import_sequence.py"),
         message:
             "--- Importing sequence {wildcards.seq} from {params.source[kind]}."
         script:

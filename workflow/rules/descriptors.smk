@@ -33,15 +33,15 @@ rule train_descriptor:
         model=f"{RESULTS}/models/{{descriptor}}.pt",
         losses=f"{RESULTS}/models/{{descriptor}}.training.json",
         figure=f"{RESULTS}/figures/training/{{descriptor}}.png",
-    params:
-        entry=lambda wc: config["descriptors"][wc.descriptor],
-        sequences=TRAINING_SEQUENCES,
-        code=code("train_descriptor.py"),
-    threads: descriptor_threads
     log:
         f"{LOGS}/train_descriptor/{{descriptor}}.log",
     benchmark:
         f"{BENCHMARKS}/train_descriptor/{{descriptor}}.tsv"
+    threads: descriptor_threads
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        sequences=TRAINING_SEQUENCES,
+        code=code("train_descriptor.py"),
     message:
         "--- Training {wildcards.descriptor} on {params.sequences}."
     script:
@@ -57,14 +57,14 @@ rule extract_descriptors:
     output:
         descriptors=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.npy",
         timing=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.timing.json",
-    params:
-        entry=lambda wc: config["descriptors"][wc.descriptor],
-        code=code("extract_descriptors.py"),
-    threads: descriptor_threads
     log:
         f"{LOGS}/extract_descriptors/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/extract_descriptors/{{descriptor}}/{{seq}}.tsv"
+    threads: descriptor_threads
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        code=code("extract_descriptors.py"),
     message:
         "--- Extracting {wildcards.descriptor} descriptors of {wildcards.seq}."
     script:
@@ -78,15 +78,15 @@ rule score_matrix:
     output:
         scores=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz",
         timing=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.timing.json",
-    params:
-        entry=lambda wc: config["descriptors"][wc.descriptor],
-        retrieval=config["retrieval"],
-        code=code("score_matrix.py"),
-    threads: 2
     log:
         f"{LOGS}/score_matrix/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/score_matrix/{{descriptor}}/{{seq}}.tsv"
+    threads: 2
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        retrieval=config["retrieval"],
+        code=code("score_matrix.py"),
     message:
         "--- Scoring {wildcards.descriptor} on {wildcards.seq}."
     script:
@@ -101,18 +101,18 @@ rule cross_score_matrix:
     output:
         scores=f"{RESULTS}/scores/{{descriptor}}/cross/{{query_seq}}/{{database_seq}}.npz",
         timing=f"{RESULTS}/scores/{{descriptor}}/cross/{{query_seq}}/{{database_seq}}.timing.json",
-    wildcard_constraints:
-        query_seq=SEQUENCE_NAMES,
-        database_seq=SEQUENCE_NAMES,
-    params:
-        entry=lambda wc: config["descriptors"][wc.descriptor],
-        retrieval=config["retrieval"],
-        code=code("score_matrix.py"),
-    threads: 2
     log:
         f"{LOGS}/cross_score_matrix/{{descriptor}}/{{query_seq}}/{{database_seq}}.log",
     benchmark:
         f"{BENCHMARKS}/cross_score_matrix/{{descriptor}}/{{query_seq}}/{{database_seq}}.tsv"
+    wildcard_constraints:
+        query_seq=SEQUENCE_NAMES,
+        database_seq=SEQUENCE_NAMES,
+    threads: 2
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        retrieval=config["retrieval"],
+        code=code("score_matrix.py"),
     message:
         "--- Scoring {wildcards.descriptor} queries of {wildcards.query_seq} against {wildcards.database_seq}."
     script:

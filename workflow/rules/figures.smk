@@ -9,12 +9,12 @@ rule dataset_figures:
     output:
         trajectories=f"{RESULTS}/figures/reference_trajectories.png",
         world=f"{RESULTS}/figures/world_top_view.png",
+    log:
+        f"{LOGS}/dataset_figures.log",
     params:
         sequences=SEQUENCES,
         world=config["simulation"]["world"],
         code=code("dataset_figures.py"),
-    log:
-        f"{LOGS}/dataset_figures.log",
     message:
         "--- Drawing the dataset figures."
     script:
@@ -28,12 +28,12 @@ rule score_distributions:
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         f"{RESULTS}/figures/score_distributions/{{descriptor}}.png",
+    log:
+        f"{LOGS}/score_distributions/{{descriptor}}.log",
     params:
         sequences=SEQUENCES,
         min_cluster_gap=config["labels"]["hard_negative_min_cluster_gap"],
         code=code("score_distributions.py"),
-    log:
-        f"{LOGS}/score_distributions/{{descriptor}}.log",
     message:
         "--- Drawing the score distributions of {wildcards.descriptor}."
     script:
@@ -48,11 +48,11 @@ rule llr_figure:
         ),
     output:
         f"{RESULTS}/figures/llr/{{descriptor}}.png",
+    log:
+        f"{LOGS}/llr_figure/{{descriptor}}.log",
     params:
         sequences=SEQUENCES,
         code=code("llr_figure.py"),
-    log:
-        f"{LOGS}/llr_figure/{{descriptor}}.log",
     message:
         "--- Drawing the LLR maps of {wildcards.descriptor}."
     script:
@@ -73,6 +73,8 @@ rule trajectory_figures:
         ),
     output:
         expand(f"{RESULTS}/figures/trajectories/{{policy}}/{{seq}}.png", seq=SEQUENCES, allow_missing=True),
+    log:
+        f"{LOGS}/trajectory_figures/{{policy}}.log",
     wildcard_constraints:
         policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
     params:
@@ -80,8 +82,6 @@ rule trajectory_figures:
         descriptors=DESCRIPTORS,
         labels=config["labels"],
         code=code("trajectory_figures.py"),
-    log:
-        f"{LOGS}/trajectory_figures/{{policy}}.log",
     message:
         "--- Drawing the {wildcards.policy} trajectories."
     script:

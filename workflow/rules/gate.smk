@@ -18,15 +18,15 @@ rule gate:
         scans=f"{RESULTS}/sequences/{{seq}}/scans",
     output:
         f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet",
-    params:
-        gate=config["gate"],
-        cache_dir=lambda wc: f"{RESULTS}/gate_cache/{wc.descriptor}/{wc.seq}",
-        code=code("gate.py"),
-    threads: 1
     log:
         f"{LOGS}/gate/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/gate/{{descriptor}}/{{seq}}.tsv"
+    threads: 1
+    params:
+        gate=config["gate"],
+        cache_dir=lambda wc: f"{RESULTS}/gate_cache/{wc.descriptor}/{wc.seq}",
+        code=code("gate.py"),
     message:
         "--- Gating the {wildcards.descriptor} proposals of {wildcards.seq}."
     script:

@@ -7,11 +7,11 @@ rule reference_labels:
         keyframes=f"{RESULTS}/sequences/{{seq}}/keyframes.parquet",
     output:
         f"{RESULTS}/labels/{{seq}}.npz",
+    log:
+        f"{LOGS}/reference_labels/{{seq}}.log",
     params:
         labels=config["labels"],
         code=code("reference_labels.py"),
-    log:
-        f"{LOGS}/reference_labels/{{seq}}.log",
     message:
         "--- Computing reference labels of {wildcards.seq}."
     script:

@@ -9,12 +9,20 @@ rule pgo:
     """
     input:
         # Descriptor order is params.descriptors; sequence order params.sequences.
-        factors=expand(f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True),
+        factors=expand(
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True
+        ),
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
-        trajectories=expand(f"{RESULTS}/pgo/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True),
+        trajectories=expand(
+            f"{RESULTS}/pgo/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True
+        ),
         metrics=expand(f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json", descriptor=DESCRIPTORS, allow_missing=True),
+    log:
+        f"{LOGS}/pgo/{{policy}}.log",
+    benchmark:
+        f"{BENCHMARKS}/pgo/{{policy}}.tsv"
     wildcard_constraints:
         policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
     params:
@@ -23,10 +31,6 @@ rule pgo:
         pgo=config["pgo"],
         labels=config["labels"],
         code=code("pgo.py"),
-    log:
-        f"{LOGS}/pgo/{{policy}}.log",
-    benchmark:
-        f"{BENCHMARKS}/pgo/{{policy}}.tsv"
     message:
         "--- Optimising the {wildcards.policy} pose graphs."
     script:
@@ -40,12 +44,12 @@ rule odometry_pgo:
     output:
         trajectories=f"{RESULTS}/pgo/odometry.parquet",
         metrics=f"{RESULTS}/metrics/odometry.json",
+    log:
+        f"{LOGS}/odometry_pgo.log",
     params:
         sequences=SEQUENCES,
         pgo=config["pgo"],
         code=code("odometry_pgo.py"),
-    log:
-        f"{LOGS}/odometry_pgo.log",
     message:
         "--- Optimising the odometry-only pose graphs."
     script:

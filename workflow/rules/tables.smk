@@ -7,19 +7,17 @@ rule dataset_table:
     input:
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
-        scores=expand(
-            f"{RESULTS}/scores/{config['aliasing']['descriptor']}/{{seq}}.npz", seq=SEQUENCES
-        ),
+        scores=expand(f"{RESULTS}/scores/{config['aliasing']['descriptor']}/{{seq}}.npz", seq=SEQUENCES),
     output:
         tex=f"{PAPER_TABLES}/dataset.tex",
         csv=f"{RESULTS}/tables/dataset.csv",
+    log:
+        f"{LOGS}/dataset_table.log",
     params:
         sequences=SEQUENCES,
         dataset=DATASET,
         aliasing=config["aliasing"],
         code=code("dataset_table.py"),
-    log:
-        f"{LOGS}/dataset_table.log",
     message:
         "--- Writing the dataset table."
     script:
@@ -41,14 +39,14 @@ rule retrieval_table:
     output:
         tex=f"{PAPER_TABLES}/retrieval.tex",
         csv=f"{RESULTS}/tables/retrieval.csv",
+    log:
+        f"{LOGS}/retrieval_table.log",
     params:
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
         retrieval=config["retrieval"],
         aliasing={key: config["aliasing"][key] for key in ("revisit_radius_m", "wrong_far_m")},
         code=code("retrieval_table.py"),
-    log:
-        f"{LOGS}/retrieval_table.log",
     message:
         "--- Writing the retrieval table."
     script:
@@ -66,14 +64,14 @@ rule lib_sparse_table:
     output:
         tex=f"{PAPER_TABLES}/lib_sparse.tex",
         csv=f"{RESULTS}/tables/lib_sparse.csv",
+    log:
+        f"{LOGS}/lib_sparse_table.log",
     params:
         policies=LIB_SPARSE_POLICIES,
         descriptors=DESCRIPTORS,
         gate=config["gate"],
         labels=config["labels"],
         code=code("lib_sparse_table.py"),
-    log:
-        f"{LOGS}/lib_sparse_table.log",
     message:
         "--- Writing the loop-admission table (Table I)."
     script:
@@ -92,14 +90,14 @@ rule icp_dependence_table:
     output:
         tex=f"{PAPER_TABLES}/icp_dependence.tex",
         csv=f"{RESULTS}/tables/icp_dependence.csv",
+    log:
+        f"{LOGS}/icp_dependence_table.log",
     params:
         policies=ICP_DEPENDENCE_POLICIES,
         descriptors=DESCRIPTORS,
         gate=config["gate"],
         labels=config["labels"],
         code=code("icp_dependence_table.py"),
-    log:
-        f"{LOGS}/icp_dependence_table.log",
     message:
         "--- Writing the ICP-dependence audit (Table II)."
     script:
@@ -116,12 +114,12 @@ rule qcs_sensitivity_table:
         tex=f"{PAPER_TABLES}/qcs_sensitivity.tex",
         csv=f"{RESULTS}/tables/qcs_sensitivity.csv",
         figure=f"{RESULTS}/figures/delta_sweep.png",
+    log:
+        f"{LOGS}/qcs_sensitivity_table.log",
     params:
         rows=SENSITIVITY_ROWS,
         descriptors=DESCRIPTORS,
         code=code("qcs_sensitivity_table.py"),
-    log:
-        f"{LOGS}/qcs_sensitivity_table.log",
     message:
         "--- Writing the QCSA sensitivity table (Table III)."
     script:
@@ -140,13 +138,13 @@ rule same_budget:
         tex=f"{PAPER_TABLES}/same_budget.tex",
         csv=f"{RESULTS}/tables/same_budget.csv",
         figure=f"{RESULTS}/figures/same_budget_ate_max.png",
+    log:
+        f"{LOGS}/same_budget.log",
     params:
         policies=SAME_BUDGET_POLICIES,
         descriptors=DESCRIPTORS,
         delta=config["qcsa"]["delta"],
         code=code("same_budget_table.py"),
-    log:
-        f"{LOGS}/same_budget.log",
     message:
         "--- Writing the same-budget comparison (Table IV)."
     script:
@@ -162,14 +160,14 @@ rule qcs_ablation_table:
     output:
         tex=f"{PAPER_TABLES}/qcs_ablation.tex",
         csv=f"{RESULTS}/tables/qcs_ablation.csv",
+    log:
+        f"{LOGS}/qcs_ablation_table.log",
     params:
         stages=LLR_STAGES,
         descriptors=DESCRIPTORS,
         llr_tests=config["llr_tests"],
         qcsa=qcsa_settings("delta"),
         code=code("qcs_ablation_table.py"),
-    log:
-        f"{LOGS}/qcs_ablation_table.log",
     message:
         "--- Writing the LLR ablation table (Table V)."
     script:

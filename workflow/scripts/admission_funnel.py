@@ -1,7 +1,6 @@
 """The admission funnel (table + figure) of QCSA, Top1+G-ICP and SeqSLAM, checked against their factor files."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.admission.factors import FactorSet, SequenceInputs
 from qcsa.admission.proposals import read_proposals
@@ -12,6 +11,8 @@ from qcsa.diagnostics.funnel import FunnelSettings, descriptor_funnels, funnel_t
 from qcsa.report.funnel import plot_funnel, write_funnel
 from qcsa.report.tables import escape_latex
 from qcsa.rule_inputs import keyed
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

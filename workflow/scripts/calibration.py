@@ -1,7 +1,6 @@
 """LOSO calibration of one descriptor at one horizon: a fold file per evaluation sequence."""
 
 import numpy as np
-from script_logging import log_to_rule_log
 
 from qcsa.calibration import (
     CalibrationSequence,
@@ -14,6 +13,8 @@ from qcsa.config import LabelsConfig, LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.labels import ReferenceLabels
 from qcsa.scores import ScoreFile
 from qcsa.segments import segment_paths
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

@@ -1,7 +1,6 @@
 """Calibration validity (table + figure): held-out hard-negative trigger rates of every LOSO fold at every delta."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.calibration import FoldCalibration
 from qcsa.config import LabelsConfig, QcsaConfig, SweepsConfig, validate_subset
@@ -11,6 +10,8 @@ from qcsa.report.calibration_validity import plot_calibration_validity, write_ca
 from qcsa.report.tables import escape_latex
 from qcsa.rule_inputs import keyed
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

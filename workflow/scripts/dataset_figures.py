@@ -1,12 +1,12 @@
 """Reference trajectories with reference loop segments, and a top view of the world."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.config import WorldConfig
 from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.labels import ReferenceLabels
 from qcsa.report.figures import plot_reference_trajectories, plot_world_top_view
 from qcsa.sim.world import build_library_world
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

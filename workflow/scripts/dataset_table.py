@@ -1,7 +1,6 @@
 """The dataset table (LaTeX + CSV) over the evaluation sequences."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import AliasingConfig
 from qcsa.io.sequence import planar_poses, read_keyframes
@@ -9,6 +8,8 @@ from qcsa.labels import ReferenceLabels
 from qcsa.report.dataset import DATASET_COLUMNS, dataset_caption, dataset_summary, sequence_statistics
 from qcsa.report.tables import write_table
 from qcsa.scores import ScoreFile, retrieval_quality
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

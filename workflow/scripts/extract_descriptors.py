@@ -9,12 +9,13 @@ import json
 from pathlib import Path
 
 import numpy as np
-from script_logging import log_to_rule_log
 from tqdm import tqdm
 
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 entry = snakemake.params.entry

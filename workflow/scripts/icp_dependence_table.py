@@ -1,11 +1,11 @@
 """Table II (LaTeX + CSV): admissions with the G-ICP gate off and on, aggregated over descriptors."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.config import GateConfig, LabelsConfig
 from qcsa.metrics import by_policy, read_metrics
 from qcsa.report.icp_dependence import AUDIT_ROWS, ICP_DEPENDENCE_COLUMNS, icp_dependence_caption, icp_dependence_rows
 from qcsa.report.tables import write_table
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

@@ -1,11 +1,11 @@
 """KISS-ICP odometry of every scan of one real-data sequence, written as a TUM trajectory."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.io.registry import open_reader
 from qcsa.io.sources import parse_source
 from qcsa.io.stream import kiss_icp_trajectory
 from qcsa.io.trajectory import write_tum
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 source = parse_source(snakemake.config["source"])  # params.stream holds the keys the result depends on

@@ -1,11 +1,12 @@
 """Table I (LaTeX + CSV): loop-factor admission and PGO outcome per descriptor, aggregate and odometry only."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import GateConfig, LabelsConfig
 from qcsa.metrics import read_metrics
 from qcsa.report.lib_sparse import POLICY_BLOCKS, lib_sparse_caption, lib_sparse_rows, write_lib_sparse
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

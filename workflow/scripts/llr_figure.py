@@ -1,9 +1,9 @@
 """The LOSO likelihoods and LLR maps of one descriptor at the main horizon."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.calibration import FoldCalibration
 from qcsa.report.llr import plot_llr_maps
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 folds = [FoldCalibration.load(path) for path in snakemake.input]

@@ -1,7 +1,5 @@
 """One LLR ablation stage (Table V) for every descriptor: pair-level admissions and counts per sequence."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.llr_tests import llr_stage_record
 from qcsa.calibration import FoldCalibration
 from qcsa.config import LlrTestConfig, QcsaConfig, validate_subset
@@ -9,6 +7,8 @@ from qcsa.labels import ReferenceLabels
 from qcsa.metrics import write_metrics
 from qcsa.rule_inputs import keyed
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

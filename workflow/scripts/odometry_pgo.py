@@ -1,12 +1,12 @@
 """The odometry-only reference: every evaluation sequence's pose graph without loop factors, and its ATE."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.config import PgoConfig
 from qcsa.io.sequence import read_keyframes
 from qcsa.metrics import write_metrics
 from qcsa.pgo_evaluation import EvaluationSequence, evaluate_odometry
 from qcsa.trajectory_table import write_trajectories
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

@@ -1,7 +1,5 @@
 """Pose graphs of one policy for every descriptor and evaluation sequence, and the metrics of its factors."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import FactorSet
 from qcsa.config import LabelsConfig, PgoConfig
 from qcsa.io.sequence import read_keyframes
@@ -11,12 +9,14 @@ from qcsa.pgo_evaluation import EvaluationSequence, evaluate_policy
 from qcsa.rule_inputs import keyed
 from qcsa.trajectory_table import write_trajectories
 
+from script_logging import log_to_rule_log
+
 log_to_rule_log(snakemake)
 inputs, params, output = snakemake.input, snakemake.params, snakemake.output
 labels_config = LabelsConfig.model_validate(params.labels)
 pgo_config = PgoConfig.model_validate(params.pgo)
 files = zip(params.sequences, inputs.keyframes, inputs.labels, strict=True)
-sequences = [EvaluationSequence(seq, read_keyframes(k), ReferenceLabels.load(l)) for seq, k, l in files]
+sequences = [EvaluationSequence(seq, read_keyframes(kf), ReferenceLabels.load(lab)) for seq, kf, lab in files]
 factors, trajectories, metrics = (
     keyed(paths, params.descriptors) for paths in (inputs.factors, output.trajectories, output.metrics)
 )

@@ -1,11 +1,12 @@
 """Table V (LaTeX + CSV): the LLR ablation stages and QCSA, pooled over descriptors."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.metrics import by_policy, read_metrics
 from qcsa.report.ablation import ablation_caption, ablation_rows, write_ablation
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

@@ -1,10 +1,11 @@
 """Table III (LaTeX + CSV) and the delta-sweep figure from the QCSA variants' metrics."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.metrics import read_metrics
 from qcsa.report.sensitivity import plot_delta_sweep, sensitivity_caption, sensitivity_rows, write_sensitivity
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

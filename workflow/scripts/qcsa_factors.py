@@ -1,13 +1,13 @@
 """QCSA loop factors of one operating point for every descriptor over all evaluation sequences."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import SequenceInputs
 from qcsa.admission.proposals import read_proposals
 from qcsa.admission.qcsa import SegmentSettings, qcsa_factors
 from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig, LabelsConfig, QcsaConfig, validate_subset
 from qcsa.rule_inputs import keyed
+
+from script_logging import log_to_rule_log
 
 log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

@@ -1,10 +1,10 @@
 """Reference labels of one sequence (paper Sec. IV-B)."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.config import LabelsConfig
 from qcsa.io.sequence import read_keyframes
 from qcsa.labels import labels_from_keyframes
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 labels = labels_from_keyframes(

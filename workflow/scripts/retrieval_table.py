@@ -4,7 +4,6 @@ import json
 from pathlib import Path
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import AliasingConfig, RetrievalConfig, validate_subset
 from qcsa.io.sequence import planar_poses, read_keyframes
@@ -12,6 +11,8 @@ from qcsa.report.retrieval import RETRIEVAL_COLUMNS, retrieval_caption, retrieva
 from qcsa.report.tables import write_table
 from qcsa.rule_inputs import keyed
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

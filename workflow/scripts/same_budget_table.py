@@ -1,7 +1,6 @@
 """Table IV (LaTeX + CSV) and the ATE-max bar figure: sparse policies at QCSA's factor budget."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.metrics import read_metrics
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS, lib_sparse_rows
@@ -14,6 +13,8 @@ from qcsa.report.same_budget import (
     same_budget_rows,
 )
 from qcsa.report.tables import write_table
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

@@ -1,10 +1,10 @@
 """Score distributions of one descriptor: reference loops vs hard negatives, pooled over the sequences."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.labels import ReferenceLabels
 from qcsa.report.retrieval import plot_score_distributions, score_samples
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

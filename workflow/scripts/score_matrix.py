@@ -7,10 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from script_logging import log_to_rule_log
 
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.scores import ScoreFile, cross_score_matrix, score_matrix
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 torch.set_num_threads(snakemake.threads)

@@ -1,11 +1,11 @@
 """SeqSLAM loop factors of one descriptor: gate-passing matches ranked by SeqSLAM score, cut to QCSA's budget."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import FactorSet, SequenceInputs
 from qcsa.admission.proposals import read_proposals
 from qcsa.admission.same_budget import factor_budget, seqslam_factors
 from qcsa.config import GateConfig
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

@@ -1,12 +1,13 @@
 """SeqSLAM proposals of one descriptor: per query of every evaluation sequence, its best sequence match."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.admission.seqslam import seqslam_proposals
 from qcsa.config import SeqSlamConfig
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 descriptor = snakemake.wildcards.descriptor

@@ -2,10 +2,10 @@
 
 from pathlib import Path
 
-from script_logging import log_to_rule_log
-
 from qcsa.config import KeyframeConfig, SimulationConfig
 from qcsa.sim.generate import simulate_sequence
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

@@ -1,9 +1,9 @@
 """Sparse Top1+G-ICP factors of one descriptor: the dense gated Top1 factors cut to QCSA's factor budget."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import FactorSet
 from qcsa.admission.same_budget import factor_budget, sparse_top1
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 top1 = FactorSet.load(snakemake.input.top1)

@@ -1,11 +1,11 @@
 """Top1+G-ICP loop factors of one descriptor over all evaluation sequences, with the gate on or off."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import SequenceInputs
 from qcsa.admission.proposals import read_proposals
 from qcsa.admission.top1 import top1_factors
 from qcsa.config import GateConfig
+
+from script_logging import log_to_rule_log
 
 log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

@@ -1,11 +1,12 @@
 """Top1 proposals of one descriptor: per query of every evaluation sequence, its rank-1 candidate."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.admission.top1 import top1_proposals
 from qcsa.scores import ScoreFile
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 descriptor = snakemake.wildcards.descriptor

@@ -8,12 +8,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from script_logging import log_to_rule_log
 
 from qcsa.descriptors.learned.checkpoints import save_trained, training_text
 from qcsa.descriptors.learned.training import train
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence, planar_poses
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 entry, name = snakemake.params.entry, snakemake.wildcards.descriptor

@@ -122,7 +122,7 @@ class SequenceInputs:
     def load_all(cls, sequences: list[str], *, keyframes: list, labels: list, scores: list, gate: list):
         """Read every sequence's files; each list is in ``sequences`` order."""
         files = zip(sequences, keyframes, labels, scores, gate, strict=True)
-        return [cls.load(seq, keyframes=k, labels=l, scores=s, gate=g) for seq, k, l, s, g in files]
+        return [cls.load(seq, keyframes=kf, labels=lab, scores=sc, gate=gt) for seq, kf, lab, sc, gt in files]
 
 
 #: A policy's decision on one sequence: (its gated candidates, the sequence) -> (inserted rows, gate evaluations).

@@ -31,11 +31,18 @@ XYZ = (("x", "f4"), ("y", "f4"), ("z", "f4"))
 #: Point records per sensor (the File Player's struct layouts: Ouster "ffffIHHH", 26 bytes;
 #: Velodyne "ffffHf", 22; Avia "fffBBBL", 19; Aeva "ffffflBf", 29).
 SENSOR_RECORDS = {
-    "Ouster": _packed(*XYZ, ("intensity", "f4"), ("t", "u4"), ("reflectivity", "u2"), ("ring", "u2"), ("ambient", "u2")),
+    "Ouster": _packed(
+        *XYZ, ("intensity", "f4"), ("t", "u4"), ("reflectivity", "u2"), ("ring", "u2"), ("ambient", "u2")
+    ),
     "Velodyne": _packed(*XYZ, ("intensity", "f4"), ("ring", "u2"), ("time", "f4")),
     "Avia": _packed(*XYZ, ("reflectivity", "u1"), ("tag", "u1"), ("line", "u1"), ("offset_time", "u4")),
     "Aeva": _packed(
-        *XYZ, ("reflectivity", "f4"), ("velocity", "f4"), ("time_offset_ns", "i4"), ("line_index", "u1"), ("intensity", "f4")
+        *XYZ,
+        ("reflectivity", "f4"),
+        ("velocity", "f4"),
+        ("time_offset_ns", "i4"),
+        ("line_index", "u1"),
+        ("intensity", "f4"),
     ),
 }
 #: Aeva scans up to this stamp (ns) were recorded without the trailing intensity field (25 bytes).
@@ -55,7 +62,9 @@ def record_layout(sensor: str, stamp_ns: int) -> np.dtype:
 class HeliprReader(StampedScanReader):
     """The scans of one ``sensor`` in a HeLiPR sequence folder, with that sensor's ground truth."""
 
-    def __init__(self, folder: str | Path, sensor: str, odometry: Trajectory | None, tolerance_s: float, voxel_m: float):
+    def __init__(
+        self, folder: str | Path, sensor: str, odometry: Trajectory | None, tolerance_s: float, voxel_m: float
+    ):
         if sensor not in SENSOR_RECORDS:
             raise ValueError(f"unknown HeLiPR sensor {sensor!r} (expected one of {sorted(SENSOR_RECORDS)})")
         super().__init__(Path(folder), odometry, tolerance_s, voxel_m)

@@ -46,7 +46,8 @@ def clean_points(points: np.ndarray, voxel_m: float) -> np.ndarray:
     xyz = np.asarray(points[:, :3], dtype=np.float64)
     xyz = xyz[np.isfinite(xyz).all(axis=1) & (xyz != 0).any(axis=1)]
     if voxel_m > 0 and len(xyz):
-        _, cell, counts = np.unique(np.floor(xyz / voxel_m).astype(np.int64), axis=0, return_inverse=True, return_counts=True)
+        voxels = np.floor(xyz / voxel_m).astype(np.int64)
+        _, cell, counts = np.unique(voxels, axis=0, return_inverse=True, return_counts=True)
         cell = cell.ravel()
         xyz = np.stack([np.bincount(cell, weights=xyz[:, i]) for i in range(3)], axis=1) / counts[:, None]
     return xyz.astype(np.float32)

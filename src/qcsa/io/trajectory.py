@@ -79,7 +79,8 @@ def check_increasing(stamps: np.ndarray, source: Path, what: str, rows: np.ndarr
         bad = int(np.argmax(steps <= 0)) + 1
         where = f"line {rows[bad]}" if rows is not None else f"{what} {bad}"
         raise SequenceFormatError(
-            f"{source}: timestamps not strictly increasing at {where} ({float(stamps[bad])!r} after {float(stamps[bad - 1])!r})"
+            f"{source}: timestamps not strictly increasing at {where} "
+            f"({float(stamps[bad])!r} after {float(stamps[bad - 1])!r})"
         )
 
 

@@ -50,7 +50,9 @@ def sequence_statistics(
     }
 
 
-SUMMED = ("keyframes", "length_m", "duration_s", "ref_loop_pairs", "ref_segments", "pos_cluster_pairs", "revisit_queries")
+SUMMED = (
+    "keyframes", "length_m", "duration_s", "ref_loop_pairs", "ref_segments", "pos_cluster_pairs", "revisit_queries"
+)
 
 
 def dataset_summary(rows: pd.DataFrame) -> pd.DataFrame:

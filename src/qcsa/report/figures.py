@@ -72,7 +72,9 @@ def plot_world_top_view(
     palette = dict(zip(names, plt.get_cmap("Set2").colors))
     for name in names:
         x0, y0, x1, y1 = footprints[categories == name].T
-        corners = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1), np.stack([x0, y1], -1)], 1)
+        corners = np.stack(
+            [np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1), np.stack([x0, y1], -1)], 1
+        )
         ax.add_collection(PolyCollection(corners, facecolors=palette[name], edgecolors="none"))
         ax.plot([], [], "s", color=palette[name], label=name)
     for seq, xy in trajectories:

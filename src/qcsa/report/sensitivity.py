@@ -20,7 +20,9 @@ from qcsa.metrics import MetricsRecord  # noqa: E402
 from qcsa.report.lib_sparse import policy_rows  # noqa: E402
 from qcsa.report.tables import Column, latex_table  # noqa: E402
 
-SENSITIVITY_CSV_COLUMNS = ("param", "value", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "tp", "fp")
+SENSITIVITY_CSV_COLUMNS = (
+    "param", "value", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "tp", "fp"
+)
 SENSITIVITY_COLUMNS = [
     Column("param_label", "Param.", "l"),
     Column("value", "Value", "l"),
@@ -77,7 +79,8 @@ def plot_delta_sweep(rows: pd.DataFrame, odometry_ate_max: float, path: str | Pa
     """Factors, P, FA/1k and worst-sequence ATE (m) against delta, odometry-only ATE as a reference line."""
     sweep = rows[rows["param"] == "delta"].assign(delta=lambda r: r["value"].astype(float)).sort_values("delta")
     fig, axes = plt.subplots(1, 4, figsize=(13, 3), constrained_layout=True)
-    for ax, (key, title) in zip(axes, [("edges", "factors"), ("P", "P"), ("FA_1k", "FA/1k"), ("ate_max", "ATE max (m)")]):
+    panels = [("edges", "factors"), ("P", "P"), ("FA_1k", "FA/1k"), ("ate_max", "ATE max (m)")]
+    for ax, (key, title) in zip(axes, panels):
         ax.plot(sweep["delta"], sweep[key], marker="o")
         ax.set_xlabel(r"$\delta$")
         ax.set_title(title)

@@ -9,8 +9,8 @@ from tqdm import tqdm
 
 from qcsa.config import DriftOdometryConfig, KissIcpOdometryConfig
 from qcsa.io.keyframes import select_keyframes
-from qcsa.poses import se2_compose, se2_integrate, se2_relative
 from qcsa.io.scans import points_from_range_image
+from qcsa.poses import se2_compose, se2_integrate, se2_relative
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.route import Route
 

@@ -14,8 +14,9 @@ corridor runs between the row ends and the walls::
 
 A row is two shelf sides of ``shelf_depth_m`` back to back with a back panel
 between them; books fill the bays in runs, and fixtures hang from the ceiling
-at irregular positions (above every shelf, so the drive lines stay free). The robot drives on the lane lines of the drive graph: aisle
-centres and corridor centres; graph nodes are their intersections.
+at irregular positions (above every shelf, so the drive lines stay free). The
+robot drives on the lane lines of the drive graph: aisle centres and corridor
+centres; graph nodes are their intersections.
 """
 
 from __future__ import annotations

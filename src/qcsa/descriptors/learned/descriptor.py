@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import time
 from abc import abstractmethod
+from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -42,6 +43,7 @@ from qcsa.descriptors.learned.logg3d_net import LoGG3DNet, logg3d_input
 from qcsa.descriptors.learned.minkloc3dv2 import MinkLoc3Dv2, minkloc_input
 from qcsa.descriptors.learned.overlap_transformer import OverlapTransformerNet, collapsed_height, range_image
 from qcsa.descriptors.learned.sparse import SparseScan, SparseTensor, collate
+from qcsa.descriptors.learned.threads import worker_pool
 from qcsa.descriptors.learned.training import QuadrupletTraining, SmoothApTraining, TripletTraining
 
 #: Length of every learned descriptor.
@@ -127,31 +129,37 @@ class LearnedDescriptor(Descriptor):
     def extract(self, scans: Iterable[np.ndarray], threads: int) -> tuple[np.ndarray, float]:
         """(N, 256) float32 descriptors of the scans in order, and the seconds spent preparing and in the network.
 
-        Runs ``batch_size`` scans per forward pass under ``torch.inference_mode``
-        with ``torch.set_num_threads(threads)`` (restored afterwards).
+        The scans go in batches of ``batch_size``; each batch is prepared and
+        described under ``torch.inference_mode`` on one torch thread, and
+        ``threads`` batches run at a time in worker threads
+        (:mod:`qcsa.descriptors.learned.threads`), so the arrays are
+        bit-identical for every ``threads`` and under any load. The seconds are
+        the workers' preparing and network time summed over the batches (the
+        wall time is shorter when ``threads`` > 1 and the cores are free).
         """
         network = self.network.eval()
-        previous = torch.get_num_threads()
-        torch.set_num_threads(threads)
-        outputs, pending, seconds = [], [], 0.0
-        try:
+
+        def describe(points: list[np.ndarray]) -> tuple[np.ndarray, float]:
+            start = time.perf_counter()
             with torch.inference_mode():
-                for points in scans:
-                    start = time.perf_counter()
-                    pending.append(self.prepare(points))
-                    if len(pending) == self.batch_size:
-                        outputs.append(network(self.collate(pending)).float().numpy())
-                        pending = []
-                    seconds += time.perf_counter() - start
-                if pending:
-                    start = time.perf_counter()
-                    outputs.append(network(self.collate(pending)).float().numpy())
-                    seconds += time.perf_counter() - start
-        finally:
-            torch.set_num_threads(previous)
+                out = network(self.collate([self.prepare(p) for p in points])).float().numpy()
+            return out, time.perf_counter() - start
+
+        outputs, pending, batch = [], deque(), []
+        with worker_pool(threads) as pool:
+            for points in scans:
+                batch.append(points)
+                if len(batch) == self.batch_size:
+                    pending.append(pool.submit(describe, batch))
+                    batch = []
+                if len(pending) > threads:  # bounds the scans held in memory
+                    outputs.append(pending.popleft().result())
+            if batch:
+                pending.append(pool.submit(describe, batch))
+            outputs.extend(future.result() for future in pending)
         if not outputs:
             raise ValueError(f"{type(self).__name__}: no scans to describe")
-        return np.concatenate(outputs).astype(np.float32), seconds
+        return np.concatenate([out for out, _ in outputs]).astype(np.float32), sum(s for _, s in outputs)
 
     def distances(self, queries: np.ndarray, database: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q, D) L2 or cosine distances (float32) and NaN yaw."""

@@ -5,8 +5,8 @@ Places come from the reference poses: two keyframes of the training sequences
 lie within ``positive_m`` of each other, negatives beyond ``negative_m``
 (between the two: neither). Every step draws one batch with a
 ``numpy.random.Generator`` seeded by ``seed`` (torch is seeded too, for the
-initial weights), so a budget of ``steps`` reproduces the same network as far
-as torch's CPU kernels are deterministic. Losses, on the network's 256-D
+initial weights), and the passes run on one torch thread, so a budget of
+``steps`` reproduces the same network bit for bit. Losses, on the network's 256-D
 outputs:
 
 * ``triplet`` (OverlapTransformer, after PointNetVLAD): one query, ``positives``
@@ -35,6 +35,8 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from tqdm import tqdm
+
+from qcsa.descriptors.learned.threads import one_torch_thread, worker_pool
 
 if TYPE_CHECKING:  # the descriptor module imports this one
     from qcsa.descriptors.learned.descriptor import LearnedDescriptor
@@ -211,16 +213,17 @@ def train(
 
     ``scans[i]`` loads keyframe i (sensor-frame points, metres), ``positions``
     (N, 2) are the reference positions of the same keyframes in one world
-    frame. Inputs are prepared once per keyframe as the batches reach them.
+    frame. Inputs are prepared once per keyframe as the batches reach them,
+    ``threads`` keyframes at a time; the forward and backward passes run on one
+    torch thread, so the trained weights are bit-identical for every ``threads``
+    (:mod:`qcsa.descriptors.learned.threads`).
     """
     cfg = descriptor.training
     if len(scans) != len(positions):
         raise ValueError(f"{len(scans)} scans for {len(positions)} positions")
     places = Places(np.asarray(positions, dtype=np.float64))
     rng = np.random.default_rng(cfg.seed)
-    previous_threads = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with one_torch_thread(), worker_pool(threads) as pool:
         network = descriptor.initialise(cfg.seed)
         network.train()
         optimiser = torch.optim.Adam(
@@ -234,9 +237,8 @@ def train(
                 batch = place_batch(places, cfg, rng)
             else:
                 batch = triplet_batch(places, cfg, rng)
-            for i in batch:
-                if i not in inputs:
-                    inputs[i] = descriptor.prepare(scans[i]())
+            missing = [int(i) for i in np.unique(batch) if i not in inputs]
+            inputs.update(zip(missing, pool.map(lambda i: descriptor.prepare(scans[i]()), missing)))
             embeddings = descriptor.embed([inputs[i] for i in batch])
             if isinstance(cfg, SmoothApTraining):
                 sub = np.ix_(batch, batch)
@@ -251,5 +253,3 @@ def train(
             losses.append(float(loss.detach()))
         network.eval()
         return TrainingResult(losses, time.perf_counter() - start)
-    finally:
-        torch.set_num_threads(previous_threads)
