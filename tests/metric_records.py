@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from qcsa.diagnostics.harm import HarmCounts
 from qcsa.metrics import FactorCounts, MeasurementCheck, MetricsRecord, SequenceMetrics
 
 ZERO_COUNTS = FactorCounts(0, 0, 0, 0, 0, 0)
@@ -17,8 +18,8 @@ def ate_values(mean: float, worst: float) -> list[float]:
 
 
 def record(policy: str, descriptor: str | None, counts: FactorCounts | None, check: MeasurementCheck | None,
-           ate: list[float]) -> MetricsRecord:  # fmt: skip
-    """A record whose first sequence holds all of ``counts`` and ``check``, one sequence per ATE value."""
+           ate: list[float], harm: HarmCounts | None = None) -> MetricsRecord:  # fmt: skip
+    """A record whose first sequence holds all of ``counts``, ``check`` and ``harm``, one sequence per ATE value."""
     entries = {}
     for i, ate_m in enumerate(ate):
         first = i == 0
@@ -27,5 +28,6 @@ def record(policy: str, descriptor: str | None, counts: FactorCounts | None, che
             None if check is None else check if first else MeasurementCheck(0, 0),
             ate_m=ate_m,
             max_error_m=ate_m,
+            harm=None if harm is None else harm if first else HarmCounts(0, 0, 0),
         )
     return MetricsRecord(policy, descriptor, entries)

@@ -16,6 +16,7 @@ from qcsa.admission.same_budget import (
     seqslam_cut,
     sparse_top1,
 )
+from qcsa.config import DiagnosticsConfig, validate_subset
 from qcsa.metrics import FactorCounts, MeasurementCheck, MetricsRecord
 from qcsa.report.lib_sparse import lib_sparse_rows
 from qcsa.report.same_budget import (
@@ -200,14 +201,16 @@ def test_table_lists_shortfalls_refuses_excess_and_writes_outputs(tmp_path):
     descriptor_rows = lib_sparse_rows(list(metrics.values()), odometry)
     shortfalls = budget_shortfalls(descriptor_rows, POLICIES)
     assert [(s.policy, s.descriptor, s.factors, s.budget) for s in shortfalls] == [("seqslam", "d1", 7, 10)]
-    caption = same_budget_caption(descriptor_budgets(descriptor_rows), shortfalls, 0.3, {"d1": "Desc_1"})
+    diagnostics = validate_subset(DiagnosticsConfig, {"harmful_error_m": 1.0, "harmful_error_deg": 10.0})
+    caption = same_budget_caption(descriptor_budgets(descriptor_rows), shortfalls, 0.3, {"d1": "Desc_1"}, diagnostics)
     assert "Desc\\_1 10, d2 6; 16 in total" in caption and "SeqSLAM on Desc\\_1 7 of 10" in caption
+    assert "at least 1\\,m or 10$^\\circ$" in caption
     assert "$\\delta=0.3$" in caption
     rows = same_budget_rows(descriptor_rows, POLICIES)
     tex, csv, png = tmp_path / "t.tex", tmp_path / "t.csv", tmp_path / "f.png"
     write_table(rows.iloc[:1], SAME_BUDGET_COLUMNS, tex, csv, caption, "tab:same_budget", rows.iloc[1:])
     text = tex.read_text()
-    assert "Odometry only & -- & -- & -- & 0.000 & 0.600 & 2.200 & 0" in text
+    assert "Odometry only & -- & -- & -- & 0.000 & 0.600 & 2.200 & 0 & --" in text
     assert text.index("Odometry only") < text.index("\\midrule\nTop1+G-ICP score")
     assert pd.read_csv(csv)["method"].tolist() == rows["method"].tolist()
     plot_same_budget_ate_max(rows, descriptor_rows, png)

@@ -13,6 +13,7 @@ from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_pro
 from qcsa.admission.storage import TableFormatError
 from qcsa.admission.top1 import top1_proposals, top1_selection
 from qcsa.config import PgoConfig
+from qcsa.diagnostics.harm import HarmCounts
 from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table
 from qcsa.gate.cache import cache_key, gate_requests, run_gate, scans_digest
 from qcsa.labels import ReferenceLabels
@@ -341,12 +342,30 @@ def test_lib_sparse_aggregate_and_a_second_policy_block():
 
     blocks = [PolicyBlock("other", "Other", (EDGES, PRECISION)), POLICY_BLOCKS["top1"]]
     tex = lib_sparse_latex(rows, blocks, ["lidar_iris", "ring_pp"], "caption", "tab:lib_sparse")
-    assert r"\begin{tabular}{l|rr|rrrrrr}" in tex
-    assert r"\multicolumn{2}{c|}{Other} & \multicolumn{6}{c}{Top1+G-ICP} \\" in tex
-    assert "LiDAR Iris & 10 & 0.900 & 45 & 0.750 & 0.300 & 25.0 & 0.200/0.500 & 0.100" in tex
-    assert "RING++ & 0 & -- & 70 & 0.333 & 0.200 & 66.7 & 0.400/1.100 & 0.000" in tex
+    assert r"\begin{tabular}{l|rr|rrrrrrr}" in tex
+    assert r"\multicolumn{2}{c|}{Other} & \multicolumn{7}{c}{Top1+G-ICP} \\" in tex
+    # records without harm counts show -- in the Harm. column
+    assert "LiDAR Iris & 10 & 0.900 & 45 & 0.750 & 0.300 & 25.0 & 0.200/0.500 & 0.100 & --" in tex
+    assert "RING++ & 0 & -- & 70 & 0.333 & 0.200 & 66.7 & 0.400/1.100 & 0.000 & --" in tex
     assert r"\textbf{Aggregate} & \textbf{10} & \textbf{0.900} & \textbf{115}" in tex
     assert "ATE$_{\\mu/\\max}$ = 0.580 / 2.100 m." in tex
+
+
+def test_harm_counts_pool_over_sequences_and_descriptors_and_survive_json(tmp_path):
+    counts = FactorCounts(10, 3, 2, 8, 100, 100)
+    first = record("top1", "d1", counts, MeasurementCheck(6, 1), [0.2, 0.4], HarmCounts(10, 2, 7))
+    second = record("top1", "d2", counts, MeasurementCheck(6, 0), [0.3], HarmCounts(10, 1, 9))
+    write_metrics(first, tmp_path / "m.json")
+    document = json.loads((tmp_path / "m.json").read_text())
+    assert (document["sequences"]["s0"]["n_harmful"], document["sequences"]["s1"]["n_harmful"]) == (2, 0)
+    assert read_metrics(tmp_path / "m.json") == first
+    odometry = record("odometry", None, None, None, ate_values(0.58, 2.1))
+    rows = lib_sparse_rows([first, second], odometry).set_index(["policy", "descriptor"])
+    assert (rows.loc[("top1", "d1"), "harmful"], rows.loc[("top1", "Aggregate"), "harmful"]) == (2, 3)
+    assert rows.loc[("top1", "Aggregate"), "correct_meas"] == 16
+    assert rows.loc[("top1", "Aggregate"), "meas_precision"] == pytest.approx(16 / 20)
+    tex = lib_sparse_latex(rows.reset_index(), [POLICY_BLOCKS["top1"]], ["d1", "d2"], "caption", "tab:lib_sparse")
+    assert r"\textbf{Aggregate} & \textbf{20} & \textbf{0.600}" in tex and r"\textbf{3} \\" in tex
 
 
 def test_icp_dependence_rows_sum_over_descriptors():

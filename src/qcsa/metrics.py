@@ -23,7 +23,11 @@ Each factor's measurement is also checked against the reference relative
 pose (:func:`measurement_check`): a reference-positive factor whose
 measurement is off by at least the tolerance that defines a reference loop
 counts as a wrong measurement: the factor links the right places but tells
-the graph a pose that would not even pass as the same place.
+the graph a pose that would not even pass as the same place. Beside the
+paper's metrics, :class:`qcsa.diagnostics.harm.HarmCounts` counts every
+factor (true or false) whose measurement is harmful (off by at least
+``diagnostics.harmful_error_m`` / ``harmful_error_deg``) or correct (within
+the reference-loop tolerance): what the graph is actually told.
 
 The outcome of one (policy, descriptor) over the evaluation sequences is one
 :class:`MetricsRecord` (``metrics/{policy}/{descriptor}.json``,
@@ -41,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from qcsa.diagnostics.harm import HarmCounts
 from qcsa.io.atomic import atomic_write
 from qcsa.labels import ReferenceLabels
 
@@ -248,6 +253,7 @@ class SequenceMetrics:
     max_error_m: float | None = None  # worst XY error, metres
     pgo: PgoStats | None = None
     boundary: float | None = None  # the admission boundary of an LLR stage (+inf: nothing admitted)
+    harm: HarmCounts | None = None  # harmful / correctly measured factors (None: no measurements)
 
 
 @dataclass(frozen=True)
@@ -258,6 +264,7 @@ class Summary:
     check: MeasurementCheck | None
     ate_mean_m: float | None
     ate_max_m: float | None
+    harm: HarmCounts | None = None
 
 
 def _total(parts: list) -> Any:
@@ -285,7 +292,13 @@ class MetricsRecord:
             raise ValueError(f"{self.policy}: pooling needs at least one sequence")
         ate = [e.ate_m for e in entries]
         ate_mean, ate_max = (None, None) if None in ate else ate_summary(np.asarray(ate))
-        return Summary(_total([e.counts for e in entries]), _total([e.check for e in entries]), ate_mean, ate_max)
+        return Summary(
+            _total([e.counts for e in entries]),
+            _total([e.check for e in entries]),
+            ate_mean,
+            ate_max,
+            _total([e.harm for e in entries]),
+        )
 
 
 def by_policy(records: list[MetricsRecord]) -> dict[str, list[MetricsRecord]]:
@@ -309,10 +322,13 @@ def aggregate(summaries: list[Summary]) -> Summary:
         _total([s.check for s in summaries]),
         float(np.mean(ate_mean)) if has_ate else None,
         float(np.max([s.ate_max_m for s in summaries])) if has_ate else None,
+        _total([s.harm for s in summaries]),
     )
 
 
-def _summary_json(counts: FactorCounts | None, check: MeasurementCheck | None) -> dict[str, Any]:
+def _summary_json(
+    counts: FactorCounts | None, check: MeasurementCheck | None, harm: HarmCounts | None
+) -> dict[str, Any]:
     entry: dict[str, Any] = {}
     if counts is not None:
         entry |= asdict(counts) | {
@@ -325,11 +341,13 @@ def _summary_json(counts: FactorCounts | None, check: MeasurementCheck | None) -
         }
     if check is not None:
         entry |= asdict(check) | {"wrong_measurement_share": check.wrong_share}
+    if harm is not None:
+        entry |= harm.as_dict()
     return entry
 
 
 def _sequence_json(metrics: SequenceMetrics) -> dict[str, Any]:
-    entry = _summary_json(metrics.counts, metrics.check)
+    entry = _summary_json(metrics.counts, metrics.check, metrics.harm)
     if metrics.ate_m is not None:
         entry |= {"ate_m": metrics.ate_m, "max_error_m": metrics.max_error_m}
     if metrics.pgo is not None:
@@ -342,7 +360,7 @@ def _sequence_json(metrics: SequenceMetrics) -> dict[str, Any]:
 def record_json(record: MetricsRecord) -> dict[str, Any]:
     """The JSON document of a record: per-sequence entries and the pooled summary (rates included)."""
     pooled = record.pooled
-    summary = _summary_json(pooled.counts, pooled.check)
+    summary = _summary_json(pooled.counts, pooled.check, pooled.harm)
     if pooled.ate_mean_m is not None:
         summary |= {"ate_mean_m": pooled.ate_mean_m, "ate_max_m": pooled.ate_max_m}
     head = {"policy": record.policy} | ({} if record.descriptor is None else {"descriptor": record.descriptor})
@@ -380,6 +398,9 @@ def _sequence_from_json(entry: dict[str, Any]) -> SequenceMetrics:
         max_error_m=entry.get("max_error_m"),
         pgo=None if pgo is None else PgoStats(**pgo),
         boundary=(math.inf if boundary is None else float(boundary)) if "boundary" in entry else None,
+        harm=HarmCounts(entry["n_factors"], entry["n_harmful"], entry["n_correct_measurement"])
+        if "n_harmful" in entry
+        else None,
     )
 
 

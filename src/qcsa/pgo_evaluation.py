@@ -7,7 +7,8 @@ trajectories become a trajectory table (:mod:`qcsa.trajectory_table`), the
 metrics one :class:`qcsa.metrics.MetricsRecord`: counts of the factors,
 their measurement check against the reference-loop tolerance
 (``labels.loop_max_distance_m`` in translation, ``labels.loop_max_rotation_deg``
-in rotation), ATE and the optimiser's effort, per sequence.
+in rotation), the harmful and correctly measured factors
+(:mod:`qcsa.diagnostics.harm`), ATE and the optimiser's effort, per sequence.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import numpy as np
 import pandas as pd
 
 from qcsa.admission.factors import FactorSet
-from qcsa.config import LabelsConfig, PgoConfig
+from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
+from qcsa.diagnostics.harm import harm_counts
 from qcsa.io.sequence import planar_poses
 from qcsa.labels import ReferenceLabels
 from qcsa.metrics import (
@@ -73,8 +75,12 @@ def evaluate_policy(
     sequences: list[EvaluationSequence],
     pgo_config: PgoConfig,
     labels_config: LabelsConfig,
+    diagnostics_config: DiagnosticsConfig,
 ) -> tuple[pd.DataFrame, MetricsRecord]:
-    """The optimised trajectories (trajectory table) and the metrics record of one (policy, descriptor)."""
+    """The optimised trajectories (trajectory table) and the metrics record of one (policy, descriptor).
+
+    ``diagnostics_config`` needs the harmful-factor thresholds only (``harmful_error_m``, ``harmful_error_deg``).
+    """
     trajectories, entries = [], {}
     for sequence in sequences:
         reference, odometry = planar_poses(sequence.keyframes, "ref"), planar_poses(sequence.keyframes, "odo")
@@ -97,7 +103,10 @@ def evaluate_policy(
         stats = PgoStats(
             result.evaluations, result.iterations, result.budget_exhausted, result.initial_error, result.final_error
         )
-        entries[sequence.seq] = SequenceMetrics(counts, check, **_trajectory_metrics(reference, result), pgo=stats)
+        harm = harm_counts(factors, diagnostics_config, labels_config)
+        entries[sequence.seq] = SequenceMetrics(
+            counts, check, **_trajectory_metrics(reference, result), pgo=stats, harm=harm
+        )
         trajectories.append(trajectory_rows(sequence.seq, result.poses))
         log.info(
             "%s/%s: %d factors, TP %d, FP %d, ATE %.3f m, %d evaluations%s",

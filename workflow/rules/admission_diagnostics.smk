@@ -7,11 +7,6 @@ FUNNEL_POLICIES = ["qcsa", "top1", "seqslam"]
 FUNNEL_PROPOSAL_POLICIES = ["top1", "seqslam"]
 
 
-def config_keys(section, *keys):
-    """The named keys of one config section: a rule's params carry only what its job reads."""
-    return {key: config[section][key] for key in keys}
-
-
 rule calibration_validity:
     """Held-out trigger rates of clear hard-negative and reference-positive queries per fold, family and delta."""
     input:

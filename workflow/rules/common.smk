@@ -42,6 +42,11 @@ def horizon_name(horizon):
     return f"h{horizon[0]}-{horizon[1]}"
 
 
+def config_keys(section, *keys):
+    """The named keys of one config section: a rule's params carry only what its job reads."""
+    return {key: config[section][key] for key in keys}
+
+
 def qcsa_settings(*keys, horizon=None):
     """The named keys of the qcsa config section, and ``horizon`` in place of the main one if given: a rule's
     params carry only what it reads, so that a delta override reruns admission but not calibration,

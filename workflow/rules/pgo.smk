@@ -30,6 +30,7 @@ rule pgo:
         descriptors=DESCRIPTORS,
         pgo=config["pgo"],
         labels=config["labels"],
+        diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("pgo.py"),
     message:
         "--- Optimising the {wildcards.policy} pose graphs."

@@ -71,6 +71,7 @@ rule lib_sparse_table:
         descriptors=DESCRIPTORS,
         gate=config["gate"],
         labels=config["labels"],
+        diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("lib_sparse_table.py"),
     message:
         "--- Writing the loop-admission table (Table I)."
@@ -97,6 +98,7 @@ rule icp_dependence_table:
         descriptors=DESCRIPTORS,
         gate=config["gate"],
         labels=config["labels"],
+        diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("icp_dependence_table.py"),
     message:
         "--- Writing the ICP-dependence audit (Table II)."
@@ -144,6 +146,7 @@ rule same_budget:
         policies=SAME_BUDGET_POLICIES,
         descriptors=DESCRIPTORS,
         delta=config["qcsa"]["delta"],
+        diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("same_budget_table.py"),
     message:
         "--- Writing the same-budget comparison (Table IV)."

@@ -1,6 +1,6 @@
 """Table II (LaTeX + CSV): admissions with the G-ICP gate off and on, aggregated over descriptors."""
 
-from qcsa.config import GateConfig, LabelsConfig
+from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
 from qcsa.metrics import by_policy, read_metrics
 from qcsa.report.icp_dependence import AUDIT_ROWS, ICP_DEPENDENCE_COLUMNS, icp_dependence_caption, icp_dependence_rows
 from qcsa.report.tables import write_table
@@ -18,6 +18,8 @@ write_table(
     ICP_DEPENDENCE_COLUMNS,
     snakemake.output.tex,
     snakemake.output.csv,
-    caption=icp_dependence_caption(len(params.descriptors), gate, labels),
+    caption=icp_dependence_caption(
+        len(params.descriptors), gate, labels, validate_subset(DiagnosticsConfig, params.diagnostics)
+    ),
     label="tab:icp_dependence",
 )

@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from qcsa.config import GateConfig, LabelsConfig
+from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
 from qcsa.metrics import read_metrics
 from qcsa.report.lib_sparse import POLICY_BLOCKS, lib_sparse_caption, lib_sparse_rows, write_lib_sparse
 
@@ -19,5 +19,9 @@ write_lib_sparse(
     params.descriptors,
     snakemake.output.tex,
     snakemake.output.csv,
-    caption=lib_sparse_caption(GateConfig.model_validate(params.gate), LabelsConfig.model_validate(params.labels)),
+    caption=lib_sparse_caption(
+        GateConfig.model_validate(params.gate),
+        LabelsConfig.model_validate(params.labels),
+        validate_subset(DiagnosticsConfig, params.diagnostics),
+    ),
 )

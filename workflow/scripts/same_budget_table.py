@@ -2,6 +2,7 @@
 
 import pandas as pd
 
+from qcsa.config import DiagnosticsConfig, validate_subset
 from qcsa.metrics import read_metrics
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS, lib_sparse_rows
 from qcsa.report.same_budget import (
@@ -32,7 +33,9 @@ write_table(
     SAME_BUDGET_COLUMNS,
     snakemake.output.tex,
     snakemake.output.csv,
-    caption=same_budget_caption(budgets, shortfalls, params.delta, DESCRIPTOR_LABELS),
+    caption=same_budget_caption(
+        budgets, shortfalls, params.delta, DESCRIPTOR_LABELS, validate_subset(DiagnosticsConfig, params.diagnostics)
+    ),
     label="tab:same_budget",
     footer_rows=rows.iloc[1:],
 )

@@ -6,7 +6,8 @@ pair counted once, see :mod:`qcsa.metrics`), so P = TP / Adm.; ``factors``
 is the number of inserted loop factors (graph edges). ``wrong_meas`` counts
 the reference-positive factors whose G-ICP measurement is off the reference
 relative pose by the reference-loop tolerance or more, out of ``true_factors``
-(see :mod:`qcsa.metrics`).
+(see :mod:`qcsa.metrics`); ``harmful`` the factors, true or false, whose
+measurement is off by the harmful-factor thresholds (:mod:`qcsa.diagnostics.harm`).
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from qcsa.config import GateConfig, LabelsConfig
+from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
 from qcsa.metrics import MetricsRecord, aggregate
-from qcsa.report.lib_sparse import loop_tolerance
+from qcsa.report.lib_sparse import harm_columns, harmful_note, loop_tolerance
 from qcsa.report.tables import Column
 
 ICP_DEPENDENCE_COLUMNS = [
@@ -29,6 +30,7 @@ ICP_DEPENDENCE_COLUMNS = [
     Column("P", "P", fmt="{:.3f}"),
     Column("factors", "Factors", fmt="{:d}"),
     Column("wrong_meas", "W.meas.", fmt="{:d}"),
+    Column("harmful", "Harm.", fmt="{:d}"),
 ]
 
 
@@ -69,12 +71,15 @@ def icp_dependence_rows(rows: list[AuditRow], records: dict[str, list[MetricsRec
                 "true_factors": check.true_factors,
                 "wrong_meas": check.wrong_measurements,
                 "wrong_meas_share": check.wrong_share,
+                **harm_columns(total),
             }
         )
     return pd.DataFrame(table)
 
 
-def icp_dependence_caption(n_descriptors: int, gate: GateConfig, labels: LabelsConfig) -> str:
+def icp_dependence_caption(
+    n_descriptors: int, gate: GateConfig, labels: LabelsConfig, diagnostics: DiagnosticsConfig
+) -> str:
     """The LaTeX caption of Table II: what the gate-off and gate-on rows do and what each column counts."""
     return (
         f"ICP-dependence audit, aggregated over {n_descriptors} descriptors. The ``off'' rows insert "
@@ -83,5 +88,6 @@ def icp_dependence_caption(n_descriptors: int, gate: GateConfig, labels: LabelsC
         f"inlier RMSE $\\leq$ {gate.rmse_max_m:g}\\,m). "
         "Adm., TP, FP: admitted motion-cluster pairs (repeated factors on one pair count once); Factors: "
         "inserted loop factors; W.meas.: reference-positive factors whose measurement is off the reference "
-        f"relative pose by the reference-loop tolerance ({loop_tolerance(labels)}) or more."
+        f"relative pose by the reference-loop tolerance ({loop_tolerance(labels)}) or more. "
+        + harmful_note(diagnostics)
     )

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from qcsa.config import GateConfig, LabelsConfig
+from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
 from qcsa.metrics import MetricsRecord, Summary, aggregate
 from qcsa.report.tables import escape_latex, format_cell
 
@@ -37,7 +37,7 @@ ODOMETRY = "odometry"
 LIB_SPARSE_CSV_COLUMNS = (
     "descriptor", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max",
     "wrong_meas_share", "tp", "fp", "n_positive", "query_groups", "gate_evaluations",
-    "true_factors", "wrong_meas",
+    "true_factors", "wrong_meas", "harmful", "correct_meas", "meas_precision",
 )  # fmt: skip
 
 
@@ -57,6 +57,7 @@ FA_1K = Cell("FA/1k", ("FA_1k",), "{:.1f}")
 GICP_Q = Cell("G-ICP/q", ("gicp_q",), "{:.3f}")
 ATE = Cell(r"ATE$_{\mu/\max}$", ("ate_mean", "ate_max"), "{:.3f}/{:.3f}")
 WRONG_MEAS = Cell("W.meas.", ("wrong_meas_share",), "{:.3f}")
+HARMFUL = Cell("Harm.", ("harmful",), "{:.0f}")
 
 
 @dataclass(frozen=True)
@@ -70,8 +71,8 @@ class PolicyBlock:
 
 #: Table I blocks of the known policies; the paper shows G-ICP/q only for QCSA (Top1 is 1 per query).
 POLICY_BLOCKS = {
-    "qcsa": PolicyBlock("qcsa", "QCSA", (EDGES, PRECISION, RECALL, FA_1K, GICP_Q, ATE, WRONG_MEAS)),
-    "top1": PolicyBlock("top1", "Top1+G-ICP", (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS)),
+    "qcsa": PolicyBlock("qcsa", "QCSA", (EDGES, PRECISION, RECALL, FA_1K, GICP_Q, ATE, WRONG_MEAS, HARMFUL)),
+    "top1": PolicyBlock("top1", "Top1+G-ICP", (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS, HARMFUL)),
 }
 
 
@@ -95,6 +96,19 @@ def _row(descriptor: str, policy: str, summary: Summary) -> dict:
         "gate_evaluations": counts.n_gate_evaluations,
         "true_factors": check.true_factors,
         "wrong_meas": check.wrong_measurements,
+        **harm_columns(summary),
+    }
+
+
+def harm_columns(summary: Summary) -> dict:
+    """The harmful-factor columns of a table row: counts and measurement precision (NaN without them)."""
+    harm = summary.harm
+    if harm is None:
+        return {"harmful": np.nan, "correct_meas": np.nan, "meas_precision": np.nan}
+    return {
+        "harmful": harm.n_harmful,
+        "correct_meas": harm.n_correct_measurement,
+        "meas_precision": harm.measurement_precision,
     }
 
 
@@ -131,8 +145,18 @@ def loop_tolerance(labels: LabelsConfig) -> str:
     return f"{labels.loop_max_distance_m:g}\\,m or {labels.loop_max_rotation_deg:g}$^\\circ$"
 
 
-def lib_sparse_caption(gate: GateConfig, labels: LabelsConfig) -> str:
-    """The LaTeX caption of Table I: units, what is counted, the reference-loop tolerance and the gate."""
+def harmful_note(diagnostics: DiagnosticsConfig) -> str:
+    """The caption sentence that defines the Harm. column (thresholds of the ``diagnostics`` section)."""
+    return (
+        "Harm.: loop factors, true or false, whose G-ICP measurement is off the reference relative pose by at "
+        f"least {diagnostics.harmful_error_m:g}\\,m or {diagnostics.harmful_error_deg:g}$^\\circ$ "
+        "(not a paper metric: P counts harmless and harmful false factors alike)."
+    )
+
+
+def lib_sparse_caption(gate: GateConfig, labels: LabelsConfig, diagnostics: DiagnosticsConfig) -> str:
+    """The LaTeX caption of Table I: units, what is counted, the reference-loop tolerance, the gate and
+    the harmful-factor thresholds."""
     return (
         "Loop-factor admission and downstream SE(2) PGO outcome on the evaluation sequences. "
         "Edges: inserted loop factors; P, R, FA/1k over 0.25\\,m motion-cluster pairs (repeated factors on one "
@@ -140,7 +164,8 @@ def lib_sparse_caption(gate: GateConfig, labels: LabelsConfig) -> str:
         "W.meas.: share of the reference-positive factors whose G-ICP measurement is off the reference "
         f"relative pose by the reference-loop tolerance ({loop_tolerance(labels)}) or more. "
         f"Gate: fitness $\\geq$ {gate.fitness_min:g}, inlier RMSE $\\leq$ {gate.rmse_max_m:g}\\,m "
-        f"(voxel {gate.voxel_m:g}\\,m, correspondences within {gate.max_correspondence_m:g}\\,m)."
+        f"(voxel {gate.voxel_m:g}\\,m, correspondences within {gate.max_correspondence_m:g}\\,m). "
+        + harmful_note(diagnostics)
     )
 
 

@@ -23,7 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from qcsa.report.lib_sparse import AGGREGATE, ODOMETRY  # noqa: E402
+from qcsa.config import DiagnosticsConfig  # noqa: E402
+from qcsa.report.lib_sparse import AGGREGATE, ODOMETRY, harmful_note  # noqa: E402
 from qcsa.report.tables import Column, escape_latex  # noqa: E402
 
 QCSA = "qcsa"
@@ -39,6 +40,7 @@ METHOD_LABELS = {
 SAME_BUDGET_CSV_COLUMNS = (
     "method", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "factors",
     "policy", "budget", "tp", "fp", "n_positive", "query_groups", "gate_evaluations",
+    "harmful", "correct_meas", "meas_precision",
 )  # fmt: skip
 SAME_BUDGET_COLUMNS = [
     Column("method", "Method", "l"),
@@ -49,6 +51,7 @@ SAME_BUDGET_COLUMNS = [
     Column("ate_mean", "ATE mean", fmt="{:.3f}"),
     Column("ate_max", "ATE max", fmt="{:.3f}"),
     Column("factors", "Factors", fmt="{:.0f}"),
+    Column("harmful", "Harm.", fmt="{:.0f}"),
 ]
 
 
@@ -113,13 +116,20 @@ def same_budget_rows(descriptor_rows: pd.DataFrame, policies: list[str]) -> pd.D
                 "n_positive": source["n_positive"],
                 "query_groups": source["query_groups"],
                 "gate_evaluations": 0 if is_odometry else source["gate_evaluations"],
+                "harmful": source["harmful"],
+                "correct_meas": source["correct_meas"],
+                "meas_precision": source["meas_precision"],
             }
         )
     return pd.DataFrame(rows, columns=list(SAME_BUDGET_CSV_COLUMNS))
 
 
 def same_budget_caption(
-    budgets: dict[str, int], shortfalls: list[Shortfall], delta: float, descriptor_labels: dict[str, str]
+    budgets: dict[str, int],
+    shortfalls: list[Shortfall],
+    delta: float,
+    descriptor_labels: dict[str, str],
+    diagnostics: DiagnosticsConfig,
 ) -> str:
     """The LaTeX caption of Table IV: the budget, what is pooled, what G-ICP/q counts, any shortfall."""
     def name(descriptor: str) -> str:
@@ -136,7 +146,8 @@ def same_budget_caption(
         "their G-ICP/q is dense Top1's (one registration per query group). SeqSLAM ranks its gate-passing "
         "best matches by SeqSLAM score; its G-ICP/q counts one registration per matched query. "
         "P, R, FA/1k over motion-cluster pairs, counts summed over families (ratios of pooled sums); "
-        "ATE: XY RMSE, mean of the families' mean and worst sequence of any family, metres."
+        "ATE: XY RMSE, mean of the families' mean and worst sequence of any family, metres. "
+        + harmful_note(diagnostics)
     )
     if shortfalls:
         short = "; ".join(
