@@ -94,8 +94,8 @@ def main() -> None:
                 continue
             descriptor.initialise(0)
             descriptor.extract(scans[: descriptor.batch_size], 1)  # warm-up
-            before = {t: wall_ms(lambda s, t=t: intra_op_extract(descriptor, s, t), scans) for t in (1, 2)}
-            after = {t: wall_ms(lambda s, t=t: descriptor.extract(s, t)[0], scans) for t in (1, 2)}
+            before = {t: wall_ms(lambda s, t=t, d=descriptor: intra_op_extract(d, s, t), scans) for t in (1, 2)}
+            after = {t: wall_ms(lambda s, t=t, d=descriptor: d.extract(s, t)[0], scans) for t in (1, 2)}
             same_before = np.array_equal(before[1][0], before[2][0])
             same_after = np.array_equal(after[1][0], after[2][0])
             print(f"{name:<22}{descriptor.batch_size:>6}{before[1][1]:>10.1f}{before[2][1]:>10.1f}"

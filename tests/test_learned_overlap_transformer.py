@@ -69,7 +69,7 @@ def random_state(seed=0):
 def reference_forward(state, images):
     """The network of the spec written out from the raw state dict (no module of the package)."""
     x = images
-    for i, (_, _, kh) in enumerate(CONVS, start=1):
+    for i in range(1, len(CONVS) + 1):
         x = F.relu(F.conv2d(x, state[f"conv{i}.weight"], stride=(1 if i == 1 else 2, 1)))
     assert x.shape[2] == 1
     local = F.relu(F.conv2d(x, state["convLast1.weight"]))[:, :, 0, :].transpose(1, 2)  # (B, W, 256)
@@ -89,7 +89,8 @@ def reference_forward(state, images):
     vlad = torch.einsum("bnk,bnf->bfk", a, features) - a.sum(1)[:, None, :] * state["net_vlad.cluster_weights2"]
     vlad = F.normalize(F.normalize(vlad, dim=1).reshape(len(images), -1), dim=1)
     out = vlad @ state["net_vlad.hidden1_weights"]
-    gate = torch.sigmoid(out @ state["net_vlad.context_gating.gating_weights"] + state["net_vlad.context_gating.gating_biases"])
+    gating = "net_vlad.context_gating"
+    gate = torch.sigmoid(out @ state[f"{gating}.gating_weights"] + state[f"{gating}.gating_biases"])
     return F.normalize(out * gate, dim=1)
 
 
@@ -126,7 +127,8 @@ def test_a_missing_or_renamed_key_is_refused_with_its_name(released_file, tmp_pa
     broken["conv12.weight"] = broken.pop("conv11.weight")
     path = tmp_path / "broken.pth"
     torch.save({"state_dict": broken}, path)
-    with pytest.raises(WeightsError, match=r"broken\.pth.*missing keys: conv11\.weight.*unexpected keys: conv12\.weight"):
+    expected = r"broken\.pth.*missing keys: conv11\.weight.*unexpected keys: conv12\.weight"
+    with pytest.raises(WeightsError, match=expected):
         load_strict(OverlapTransformerNet(64), path)
 
 
@@ -172,7 +174,8 @@ def test_projection_rotation_by_whole_columns_is_a_column_shift():
     azimuth = -np.pi + 2 * np.pi * (column + 0.5) / width  # pixel centres
     elevation = np.deg2rad(rng.uniform(-24, 2, n))
     r = rng.uniform(2, 30, n)
-    xyz = np.column_stack([r * np.cos(elevation) * np.cos(-azimuth), r * np.cos(elevation) * np.sin(-azimuth), r * np.sin(elevation)])
+    horizontal = r * np.cos(elevation)
+    xyz = np.column_stack([horizontal * np.cos(-azimuth), horizontal * np.sin(-azimuth), r * np.sin(elevation)])
     shift = 17
     angle = 2 * np.pi * shift / width
     c, s = math.cos(angle), math.sin(angle)

@@ -200,7 +200,9 @@ class OverlapTransformer(LearnedDescriptor):
         if not fov_down_deg < fov_up_deg:
             raise ValueError(f"fov_down_deg ({fov_down_deg}) must be below fov_up_deg ({fov_up_deg})")
         if collapsed_height(height) != 1:
-            raise ValueError(f"height {height}: the conv stack must reduce the rows to one (64, as released, and 32 do)")
+            raise ValueError(
+                f"height {height}: the conv stack must reduce the rows to one (64, as released, and 32 do)"
+            )
         self.projection = dict(
             height=height, width=width, fov_up_deg=fov_up_deg, fov_down_deg=fov_down_deg,
             max_range_m=max_range_m, range_unit_m=range_unit_m,

@@ -45,11 +45,11 @@ from qcsa.descriptors.learned.sparse import (
     SparseReLU,
     SparseScan,
     SparseTensor,
-    coordinate_keys,
-    key_shift,
     cat_features,
+    coordinate_keys,
     global_max,
     kernel_offsets,
+    key_shift,
 )
 
 ORDER = "torchsparse"

@@ -152,7 +152,9 @@ def place_batch(places: Places, cfg: SmoothApTraining, rng: np.random.Generator)
             f"the training sequences have only {len(anchors)} places more than {cfg.negative_m} m apart "
             f"(places: {cfg.places})"
         )
-    chosen = [np.concatenate([[a], _choose(rng, np.flatnonzero(positive[a]), cfg.scans_per_place - 1)]) for a in anchors]
+    chosen = [
+        np.concatenate([[a], _choose(rng, np.flatnonzero(positive[a]), cfg.scans_per_place - 1)]) for a in anchors
+    ]
     return np.concatenate(chosen)
 
 
