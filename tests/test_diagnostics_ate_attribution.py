@@ -19,8 +19,8 @@ from qcsa.diagnostics.ate_attribution import (
 from qcsa.diagnostics.harm import HarmCounts, harm_counts
 from qcsa.metrics import ate_xy_rmse
 from qcsa.pgo import optimize_pose_graph
-from qcsa.report.ate_attribution import ate_attribution_rows
 from qcsa.poses import relative_pose_error, se2_integrate, se2_relative
+from qcsa.report.ate_attribution import ate_attribution_rows
 
 PAPER = PgoConfig(odometry_sigma=[0.05, 2.0], loop_sigma=[0.10, 5.0], max_evaluations=30)
 DIAGNOSTICS = DiagnosticsConfig(
@@ -67,9 +67,7 @@ def _ate(factors, config=PAPER):
 
 
 def _attribute(factors, diagnostics=DIAGNOSTICS):
-    return attribute_ate(
-        "corridor", factors, ODOMETRY, REFERENCE, pgo=PAPER, diagnostics=diagnostics, labels=LABELS
-    )
+    return attribute_ate("corridor", factors, ODOMETRY, REFERENCE, pgo=PAPER, diagnostics=diagnostics, labels=LABELS)
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,10 @@ rule ate_attribution:
             descriptor=DESCRIPTORS,
             allow_missing=True,
         ),
+    log:
+        f"{LOGS}/ate_attribution/{{policy}}.log",
+    benchmark:
+        f"{BENCHMARKS}/ate_attribution/{{policy}}.tsv"
     wildcard_constraints:
         policy="|".join(ATE_ATTRIBUTION_POLICIES),
     params:
@@ -29,10 +33,6 @@ rule ate_attribution:
         diagnostics=config["diagnostics"],
         labels=config["labels"],
         code=code("ate_attribution.py"),
-    log:
-        f"{LOGS}/ate_attribution/{{policy}}.log",
-    benchmark:
-        f"{BENCHMARKS}/ate_attribution/{{policy}}.tsv"
     message:
         "--- Attributing the {wildcards.policy} ATE to its worst factors."
     script:
@@ -52,6 +52,8 @@ rule ate_attribution_table:
     output:
         tex=f"{PAPER_TABLES}/ate_attribution.tex",
         csv=f"{RESULTS}/tables/ate_attribution.csv",
+    log:
+        f"{LOGS}/ate_attribution_table.log",
     params:
         dataset=config["dataset"],
         policies=ATE_ATTRIBUTION_POLICIES,
@@ -59,8 +61,6 @@ rule ate_attribution_table:
         pgo=config["pgo"],
         diagnostics=config["diagnostics"],
         code=code("ate_attribution_table.py"),
-    log:
-        f"{LOGS}/ate_attribution_table.log",
     message:
         "--- Writing the ATE-attribution table."
     script:

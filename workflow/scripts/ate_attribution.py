@@ -1,12 +1,12 @@
 """ATE attribution of one policy: per descriptor, one CSV row per evaluation sequence."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
 from qcsa.diagnostics.ate_attribution import attribute_ate, write_attribution
 from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.rule_inputs import keyed
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

@@ -1,7 +1,6 @@
 """The ATE-attribution table (LaTeX + CSV): per policy and family the worst sequence and what decides it."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import DiagnosticsConfig, PgoConfig
 from qcsa.diagnostics.ate_attribution import read_attribution
@@ -9,6 +8,8 @@ from qcsa.metrics import read_metrics
 from qcsa.report.ate_attribution import ate_attribution_caption, ate_attribution_columns, ate_attribution_rows
 from qcsa.report.tables import write_table
 from qcsa.rule_inputs import keyed
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params

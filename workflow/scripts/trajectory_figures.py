@@ -1,7 +1,5 @@
 """Per sequence: reference, odometry-only and optimised trajectories of one policy, one panel per descriptor."""
 
-from script_logging import log_to_rule_log
-
 from qcsa.admission.factors import FactorSet
 from qcsa.config import LabelsConfig
 from qcsa.diagnostics.ate_attribution import worst_factor_order
@@ -10,6 +8,8 @@ from qcsa.metrics import ate_xy_rmse
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.trajectories import WORST_FACTORS_MARKED, TrajectoryPanel, plot_sequence_trajectories
 from qcsa.trajectory_table import read_trajectories
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params

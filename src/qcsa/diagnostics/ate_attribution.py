@@ -35,7 +35,8 @@ from qcsa.diagnostics.factor_quality import harmful
 from qcsa.diagnostics.harm import HarmCounts, harm_counts
 from qcsa.io.atomic import atomic_write
 from qcsa.metrics import ate_xy_rmse
-from qcsa.pgo import PgoResult, optimize_pose_graph
+from qcsa.pgo import PgoResult
+from qcsa.pgo_evaluation import optimise_sequence
 
 
 def measurement_error_score(factors: pd.DataFrame, labels: LabelsConfig) -> np.ndarray:
@@ -112,10 +113,8 @@ class AteAttribution:
 def _optimise(
     factors: pd.DataFrame, odometry: np.ndarray, reference: np.ndarray, config: PgoConfig
 ) -> tuple[PgoResult, float]:
-    """The graph of ``factors`` and its ATE (m)."""
-    pairs = factors[["q", "t"]].to_numpy(dtype=np.int64)
-    measurements = factors[["meas_x", "meas_y", "meas_yaw"]].to_numpy(dtype=np.float64)
-    result = optimize_pose_graph(odometry, pairs, measurements, anchor=reference[0], config=config)
+    """The graph of ``factors`` (as the pgo rule builds it) and its ATE (m)."""
+    result = optimise_sequence(factors, odometry, reference, config)
     return result, ate_xy_rmse(reference[:, :2], result.poses[:, :2])
 
 
