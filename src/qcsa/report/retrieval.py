@@ -1,4 +1,8 @@
-"""The retrieval table (top-1 quality and cost per descriptor and sequence) and the score-distribution figure."""
+"""The retrieval table (top-1 quality and cost per descriptor and sequence) and the score-distribution figure.
+
+The LaTeX table (tracked in git) holds only what a rerun reproduces bit for bit; the timing columns
+(extraction ms/scan, score-matrix seconds) depend on the machine and its load, so they are in the CSV only.
+"""
 
 from __future__ import annotations
 
@@ -22,8 +26,6 @@ RETRIEVAL_COLUMNS = [
     Column("revisit_queries", "Revisit q.", "r", "{:d}"),
     Column("recall_at_1", "Recall@1", "r", "{:.3f}"),
     Column("wrong_far_top1", "Far top-1", "r", "{:.3f}"),
-    Column("extract_ms_per_scan", "Extract [ms/scan]", "r", "{:.1f}"),
-    Column("score_matrix_s", "Scores [s]", "r", "{:.2f}"),
 ]
 
 
@@ -68,8 +70,8 @@ def retrieval_caption(exclusion: int, revisit_radius_m: float, wrong_far_m: floa
         "Top-1 retrieval per descriptor and sequence over the queries with a true revisit (an older "
         f"keyframe beyond the {exclusion}-frame exclusion within {revisit_radius_m:g}\\,m). "
         f"Far top-1: share of those queries whose top-1 lies more than {wrong_far_m:g}\\,m away. "
-        "Extract: descriptor time per scan; Scores: time of the full score matrix "
-        "(All: rates pooled over queries, mean extraction time, total score time)."
+        "All: rates pooled over the queries. Extraction and score-matrix times are in the run's "
+        "retrieval.csv (they depend on the machine)."
         + "".join(f" Weights of {escape_latex(d)}: {escape_latex(w)}." for d, w in weights.items())
     )
 
