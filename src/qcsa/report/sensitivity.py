@@ -24,7 +24,7 @@ SENSITIVITY_CSV_COLUMNS = (
     "param", "value", "policy", "edges", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "tp", "fp"
 )
 SENSITIVITY_COLUMNS = [
-    Column("param_label", "Param.", "l"),
+    Column("param_label", "Param.", "l", latex=True),
     Column("value", "Value", "l"),
     Column("edges", "Edges", fmt="{:d}"),
     Column("P", "P", fmt="{:.3f}"),

@@ -16,6 +16,7 @@ class Column:
     header: str
     align: str = "r"
     fmt: str = "{}"
+    latex: bool = False  # the column's text is LaTeX already (e.g. "$\\delta$"): written unescaped
 
 
 def escape_latex(text: str) -> str:
@@ -56,7 +57,8 @@ def latex_table(
         if i:
             lines.append(r"\midrule")
         for _, row in block.iterrows():
-            lines.append(" & ".join(format_cell(row[c.key], c.fmt) for c in columns) + r" \\")
+            cells = (str(row[c.key]) if c.latex else format_cell(row[c.key], c.fmt) for c in columns)
+            lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
     return "\n".join(lines)
 
