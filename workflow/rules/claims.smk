@@ -20,14 +20,14 @@ rule claims_table:
     output:
         tex=f"{PAPER_TABLES}/claims.tex",
         csv=f"{RESULTS}/tables/claims.csv",
+    log:
+        f"{LOGS}/claims_table.log",
     params:
         dataset=DATASET,
         qcsa=config["qcsa"],
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
         code=code("claims_table.py"),
-    log:
-        f"{LOGS}/claims_table.log",
     message:
         "--- Testing the paper's claims on this run's tables."
     script:

@@ -1,10 +1,11 @@
 """The claims table (LaTeX + CSV): the paper's Sec. V claims tested on this run's table CSVs."""
 
 import pandas as pd
-from script_logging import log_to_rule_log
 
 from qcsa.config import QcsaConfig
 from qcsa.report.claims import claim_rows, claims_caption, write_claims
+
+from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params
