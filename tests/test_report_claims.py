@@ -7,6 +7,7 @@ import pytest
 from qcsa.report.claims import (
     CLAIMS,
     CLAIMS_CSV_COLUMNS,
+    FINDINGS,
     NOT_BUILT,
     TABLE_SOURCES,
     claim_rows,
@@ -122,7 +123,32 @@ def test_every_claim_holds_on_the_paper_numbers_and_reproduces_its_paper_text():
 
 
 def test_every_paper_table_has_claims_and_a_source():
-    assert {c.table for c in CLAIMS} == set(TABLE_SOURCES)
+    assert {c.table for c in CLAIMS + FINDINGS} == set(TABLE_SOURCES)
+
+
+def validity_frame(pooled: list[tuple[float, float, float, float]], folds: list[tuple[float, float, float]]):
+    """calibration_validity rows: pooled (delta, empirical, band_low, band_high) and per-fold rows."""
+    rows = [("pooled", "pooled", *values) for values in pooled]
+    rows += [("d1", f"lib{i:02d}", 0.3, *values) for i, values in enumerate(folds)]
+    return pd.DataFrame(rows, columns=["descriptor", "fold", "delta", "empirical", "band_low", "band_high"])
+
+
+def test_findings_harmful_factors_and_calibration_validity():
+    tables = paper_tables()
+    tables["lib_sparse"]["harmful"] = [1, 17, 0, 8, NAN]  # QCSA aggregate 17, Top1 aggregate 8
+    inside = [(0.2, 0.198, 0.171, 0.230), (0.3, 0.286, 0.267, 0.333)]
+    tables["calibration_validity"] = validity_frame(inside, [(0.29, 0.2, 0.4)] * 9 + [(0.05, 0.2, 0.4)])
+    rows = claim_rows(tables, FINDINGS)
+    assert rows["holds"].tolist() == ["no", "yes", "yes"]
+    assert rows["ours"][0] == "17 vs 8"
+    assert rows["ours"][1] == "0.2: 0.198 [0.171, 0.230], 0.3: 0.286 [0.267, 0.333]"
+    assert rows["ours"][2].startswith("90% of 10 inside")
+    tables["lib_sparse"]["harmful"] = [1, 8, 0, 8, NAN]  # a tie is "no more"
+    outside = [(0.2, 0.198, 0.171, 0.230), (0.3, 0.340, 0.267, 0.333)]  # one delta above its band
+    tables["calibration_validity"] = validity_frame(outside, [(0.29, 0.2, 0.4)] * 8 + [(0.05, 0.2, 0.4)] * 2)
+    assert claim_rows(tables, FINDINGS)["holds"].tolist() == ["yes", "no", "no"]
+    del tables["calibration_validity"]
+    assert claim_rows(tables, FINDINGS)["holds"].tolist() == ["yes", "n.a.", "n.a."]
 
 
 # (table, claim text start, source CSV, row match, column, value that breaks the claim)
@@ -240,7 +266,7 @@ def test_latex_has_one_row_per_claim_and_escapes(tmp_path):
     assert r"at most 10\% above" in tex and r"(-2\%)" in tex and "10% " not in tex
     # The table id is named once per block of its claims, blocks separated by a midrule.
     assert sum(line.startswith("I & ") for line in claim_lines) == 1
-    assert tex.count(r"\midrule") == len(TABLE_SOURCES)
+    assert tex.count(r"\midrule") == len({c.table for c in CLAIMS})
     write_claims(rows, tmp_path / "claims.tex", tmp_path / "tables" / "claims.csv", caption)
     back = pd.read_csv(tmp_path / "tables" / "claims.csv", keep_default_na=False)
     assert list(back.columns) == list(CLAIMS_CSV_COLUMNS)

@@ -10,6 +10,7 @@ CLAIM_TABLES = {
     "qcs_sensitivity": rules.qcs_sensitivity_table.output.csv,
     "same_budget": rules.same_budget.output.csv,
     "qcs_ablation": rules.qcs_ablation_table.output.csv,
+    "calibration_validity": rules.calibration_validity.output.csv,
 }
 
 

@@ -38,6 +38,7 @@ TABLE_SOURCES = {
     "V": "qcs_ablation",
     "VI": "helipr_fixed",
     "runtime": "runtime",
+    "III-D": "calibration_validity",
 }
 NOT_BUILT = "table not built"
 AGGREGATE = "Aggregate"
@@ -352,6 +353,42 @@ CLAIMS = (
 )  # fmt: skip
 
 
+# --------------------------------------------------------------------------- findings beyond the paper
+
+
+def _pooled_within_band(table: pd.DataFrame) -> Outcome:
+    rows = table[(table["descriptor"] == "pooled") & (table["fold"] == "pooled")].sort_values("delta")
+    if rows.empty:
+        raise MissingRow("no pooled calibration-validity rows")
+    ours = ", ".join(f"{r.delta:g}: {r.empirical:.3f} [{r.band_low:.3f}, {r.band_high:.3f}]" for r in rows.itertuples())
+    inside = (rows["band_low"] <= rows["empirical"]) & (rows["empirical"] <= rows["band_high"])
+    return _verdict(ours, bool(inside.all()), *rows["empirical"])
+
+
+def _folds_within_band(table: pd.DataFrame) -> Outcome:
+    rows = table[(table["descriptor"] != "pooled") & (table["fold"] != "pooled")].dropna(subset=["empirical"])
+    if rows.empty:
+        raise MissingRow("no per-fold calibration-validity rows with hard-negative queries")
+    inside = (rows["band_low"] <= rows["empirical"]) & (rows["empirical"] <= rows["band_high"])
+    share = float(inside.mean())
+    low, high = rows["empirical"].min(), rows["empirical"].max()
+    ours = f"{share:.0%} of {len(rows)} inside; empirical {low:.3f} to {high:.3f}"
+    return _verdict(ours, share >= 0.9, share)
+
+
+#: Findings beyond the paper's claims, from the diagnostics (the paper reports none of these numbers).
+FINDINGS = (
+    Claim("I", "QCSA inserts no more harmful factors than Top1+G-ICP (Harm.: measurement off the reference by at "
+          "least the diagnostics thresholds; P counts harmless and harmful false factors alike)", "not reported",
+          _compare(_aggregate(QCSA), _aggregate("top1"), "harmful", "{:.0f}", operator.le)),
+    Claim("III-D", "Conformal promise: pooled over families and folds, the share of held-out clear hard-negative "
+          "queries that trigger lies within its 95% finite-sample band at every configured delta (ours: delta: "
+          "share [band])", "delta by construction", _pooled_within_band),
+    Claim("III-D", "Exchangeable sequences: at least 90% of the (family, held-out fold, delta) trigger shares lie "
+          "within their own 95% band", "assumed", _folds_within_band),
+)  # fmt: skip
+
+
 def _holds_text(holds: bool | None) -> str:
     return "n.a." if holds is None else "yes" if holds else "no"
 
@@ -379,7 +416,9 @@ def claims_caption(dataset: str, delta: float, horizon: list[int], descriptors: 
         f"{len(descriptors)} descriptor families, sequences {escape_latex(', '.join(sequences))}, "
         f"$\\delta={delta:g}$, horizon $[{horizon[0]}, {horizon[1]}]$. Paper: the paper's numbers for the claim; "
         "ours: this run's in the same form, computed from the other tables' CSVs; holds: whether ours pass the "
-        "test stated in the claim (n.a.: the table is not built, a row is absent or a value is undefined)."
+        "test stated in the claim (n.a.: the table is not built, a row is absent or a value is undefined). "
+        "Rows whose paper entry is ``not reported'', ``assumed'' or ``delta by construction'' are findings beyond "
+        "the paper, from this pipeline's diagnostics."
     )
 
 
