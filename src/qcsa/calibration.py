@@ -35,12 +35,13 @@ from pathlib import Path
 import numpy as np
 from scipy import special, stats
 
+from qcsa.config import LabelsConfig
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
 from qcsa.labels import OverlapClass, ReferenceLabels, classify_overlap, likelihood_sample_masks
 from qcsa.scores import ScoreFile
-from qcsa.segments import SegmentPaths, pair_values, path_positions, path_scores
+from qcsa.segments import SegmentPaths, pair_values, path_positions, path_scores, segment_paths
 
 
 class CalibrationFormatError(QcsaFormatError):
@@ -313,6 +314,42 @@ class CalibrationSequence:
     labels: ReferenceLabels
     paths: SegmentPaths
     classes: np.ndarray  # path_classes(paths, labels)
+
+
+def calibration_sequence(
+    name: str,
+    score_file: ScoreFile,
+    labels: ReferenceLabels,
+    *,
+    directions: list[int],
+    horizon: tuple[int, int],
+    labels_config: LabelsConfig,
+    generic_null_max_samples: int,
+    rng: np.random.Generator,
+) -> tuple[CalibrationSequence, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """One sequence's candidate paths with their overlap classes, and its (f+, f_HN, generic null) scores.
+
+    ``labels_config`` gives the hard-negative cluster gap and the overlap rule; the generic null draws at most
+    ``generic_null_max_samples`` scores with ``rng``.
+    """
+    positive, hard_negative = likelihood_samples(score_file, labels, labels_config.hard_negative_min_cluster_gap)
+    generic = generic_null_samples(score_file, labels, generic_null_max_samples, rng)
+    paths = segment_paths(score_file.topm_idx, directions, horizon, score_file.exclusion)
+    classes = path_classes(
+        paths, labels, min_pairs=labels_config.overlap_min_pairs, max_gap=labels_config.overlap_max_gap
+    )
+    return CalibrationSequence(name, score_file, labels, paths, classes), (positive, hard_negative, generic)
+
+
+def fold_summary(fold: FoldCalibration, gamma: float) -> str:
+    """One log line on a fold: its hard-negative query maxima, pair statistics and the Stage 3 boundary."""
+    maxima = fold.query_maxima
+    median, p70 = (np.median(maxima), np.quantile(maxima, 0.7)) if len(maxima) else (np.nan, np.nan)
+    return (
+        f"fold {fold.test_seq}: n_cal {len(maxima)} hard-negative query maxima (median {median:.3f}, 70th "
+        f"percentile {p70:.3f}), {len(fold.pair_statistics)} pair statistics, pair boundary(gamma {gamma:.2f}) = "
+        f"{fold.pair_boundary(gamma):.3f}"
+    )
 
 
 def segment_statistics(sequence: CalibrationSequence, llr_map: LlrMap) -> tuple[np.ndarray, np.ndarray]:

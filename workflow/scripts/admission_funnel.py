@@ -1,15 +1,12 @@
 """The admission funnel (table + figure) of QCSA, Top1+G-ICP and SeqSLAM, checked against their factor files."""
 
-import pandas as pd
-
 from qcsa.admission.factors import FactorSet, SequenceInputs
 from qcsa.admission.proposals import read_proposals
 from qcsa.admission.qcsa import SegmentSettings
 from qcsa.calibration import FoldCalibration
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, QcsaConfig, validate_subset
 from qcsa.diagnostics.funnel import FunnelSettings, descriptor_funnels, funnel_table
-from qcsa.report.funnel import plot_funnel, write_funnel
-from qcsa.report.tables import escape_latex
+from qcsa.report.funnel import funnel_caption, plot_funnel, write_funnel
 from qcsa.rule_inputs import keyed
 
 from script_logging import log_to_rule_log
@@ -40,14 +37,7 @@ for d in descriptors:
     )
     log.info("%s: funnel recomputed and checked against the factor files of %s", d, params.policies)
 table = funnel_table(rows)
-with pd.option_context("display.width", 250, "display.max_columns", None):
-    log.info("\n%s", table.to_string(index=False))
-caption = (
-    f"Admission funnel on {escape_latex(params.dataset)}, every descriptor family and sequence pooled (QCSA at "
-    f"$\\delta={qcsa.delta:g}$, the main horizon; SeqSLAM cut to QCSA's budget): triggered queries by kind (a "
-    "reference-positive candidate path / all clear hard negatives / ambiguous / no path), representative pairs, "
-    "suppressed ones, G-ICP evaluations, passing ones, factors; false factors split into near misses (within "
-    f"{settings.near_miss_m:g} m, correct measurement), correctly measured reverse-direction revisits and wrong ones."
-)
+log.info("\n%s", table.to_string(index=False))
+caption = funnel_caption(params.dataset, qcsa.delta, settings.near_miss_m)
 write_funnel(table, snakemake.output.tex, snakemake.output.csv, caption)
 plot_funnel(table, snakemake.output.figure)

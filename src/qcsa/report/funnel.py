@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from qcsa.diagnostics.funnel import POOLED  # noqa: E402
-from qcsa.report.tables import Column, latex_table  # noqa: E402
+from qcsa.report.tables import Column, escape_latex, latex_table  # noqa: E402
 
 POLICY_LABELS = {"qcsa": "QCSA", "top1": "Top1+G-ICP", "seqslam": "SeqSLAM (same budget)"}
 FUNNEL_LATEX_COLUMNS = [
@@ -42,6 +42,18 @@ def _latex_rows(table: pd.DataFrame) -> pd.DataFrame:
     ]
     pooled["fp_split"] = [f"{r.fp} ({r.fp_near_miss}/{r.fp_reverse_revisit}/{r.fp_wrong})" for r in pooled.itertuples()]
     return pooled
+
+
+def funnel_caption(dataset: str, delta: float, near_miss_m: float) -> str:
+    """The LaTeX caption of the funnel table: what is pooled and what each stage counts."""
+    return (
+        f"Admission funnel on {escape_latex(dataset)}, every descriptor family and sequence pooled (QCSA at "
+        f"$\\delta={delta:g}$, the main horizon; SeqSLAM cut to QCSA's budget): triggered queries by kind (a "
+        "reference-positive candidate path / all clear hard negatives / ambiguous / no path), representative "
+        "pairs, suppressed ones, G-ICP evaluations, passing ones, factors; false factors split into near misses "
+        f"(within {near_miss_m:g} m, correct measurement), correctly measured reverse-direction revisits and "
+        "wrong ones."
+    )
 
 
 def write_funnel(table: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
