@@ -34,10 +34,11 @@ include: "workflow/rules/admission.smk"
 include: "workflow/rules/gate.smk"
 include: "workflow/rules/pgo.smk"
 include: "workflow/rules/tables.smk"
+include: "workflow/rules/runtime.smk"
 include: "workflow/rules/figures.smk"
-include: "workflow/rules/claims.smk"
 include: "workflow/rules/ate_attribution.smk"
 include: "workflow/rules/admission_diagnostics.smk"
+include: "workflow/rules/claims.smk"
 
 
 rule all:
@@ -54,6 +55,7 @@ rule all:
         rules.qcs_sensitivity_table.output,
         rules.qcs_ablation_table.output,
         rules.same_budget.output,
+        rules.runtime_table.output,
         rules.claims_table.output,
         rules.ate_attribution_table.output,
         rules.calibration_validity.output,

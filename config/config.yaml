@@ -559,6 +559,13 @@ diagnostics:
   # ATE attribution: the optimiser's evaluation budget for the "run to convergence" ATE.
   converged_max_evaluations: 1000
 
+# The runtime table (paper Sec. V-F), timed in one thread on one evaluation sequence.
+runtime:
+  # The timed sequence; null: the evaluation sequence with the highest wrong-far top-1 rate (dataset table).
+  sequence: null
+  # Timed repeats of the QCSA admission per descriptor family (ms/query: mean and min-max over them).
+  repeats: 3
+
 # Sensitivity sweeps (Table III), one parameter at a time around the main point.
 sweeps:
   # Values of delta.

@@ -9,10 +9,11 @@ from scipy.spatial import cKDTree
 
 from qcsa.config import KeyframeConfig, validate_config
 from qcsa.io.errors import SequenceFormatError
+from qcsa.io.keyframes import minimum_keyframes
 from qcsa.io.kitti import KittiReader
 from qcsa.io.registry import open_reader
 from qcsa.io.sequence import load_sequence
-from qcsa.io.sources import import_real_sequence, minimum_keyframes, parse_source, stream_settings
+from qcsa.io.sources import import_real_sequence, parse_source, stream_settings
 from qcsa.io.trajectory import Trajectory, euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_kitti_poses
 from tests.conftest import ROOT
 
@@ -225,10 +226,10 @@ def test_template_validates_and_opens_a_reader(kitti, default_config):
     assert isinstance(reader, KittiReader) and len(reader.poses()[0]) == 12
 
 
-def test_kiss_icp_depends_only_on_the_stream_settings(default_config):
-    source = validate_config(template_config("kitti.yaml", default_config, "/data")).model_dump()["source"]
+def test_kiss_icp_depends_only_on_the_stream_settings(default_config, tmp_path):
+    source = validate_config(template_config("kitti.yaml", default_config, tmp_path)).model_dump()["source"]
     stream = stream_settings(source)
-    assert stream == {"kind": "kitti", "root": "/data", "kiss_icp": source["odometry"]["kiss_icp"]}
+    assert stream == {"kind": "kitti", "root": str(tmp_path), "kiss_icp": source["odometry"]["kiss_icp"]}
     changed = copy.deepcopy(source)
     changed.update(scan_voxel_m=0.2, interpolation_tolerance_s=0.5)
     changed["odometry"]["format"] = "kitti"

@@ -18,7 +18,7 @@ from qcsa.io.stream import StampedScanReader
 from qcsa.io.trajectory import Trajectory
 
 COMMON = {
-    "root": "data",
+    "root": ".",
     "odometry": {
         "kind": "kiss_icp",
         "file": "",
@@ -64,6 +64,9 @@ class DummyReader(StampedScanReader):
         for _ in indices:
             yield np.zeros((0, 3))
 
+    def source_files(self) -> list[Path]:
+        return []
+
 
 @pytest.fixture
 def own_registry(monkeypatch):
@@ -87,7 +90,7 @@ def test_a_registered_dummy_reader_is_built_from_its_config_kind(own_registry):
     register_reader("dummy", DummyReader)
     reader = open_reader(source, "seq7", None)
     assert type(reader) is DummyReader
-    assert reader.source == Path("data/seq7") and reader.n_scans == 3
+    assert reader.source == Path("seq7") and reader.n_scans == 3
     assert (reader.tolerance_s, reader.voxel_m, reader.odometry) == (0.05, 0.1, None)
     np.testing.assert_array_equal(reader.scan_stamps(), [0.0, 1.0, 2.0])
 
@@ -103,7 +106,7 @@ def test_a_reader_registered_for_a_builtin_kind_replaces_it(own_registry):
 
     register_reader("kitti", KittiStandIn)
     reader = open_reader(source, "00", None)
-    assert type(reader) is KittiStandIn and reader.source == Path("data/00")
+    assert type(reader) is KittiStandIn and reader.source == Path("00")
     assert registry.READERS["mulran"] is MulranReader  # the others stay
 
 

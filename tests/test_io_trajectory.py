@@ -167,6 +167,9 @@ class _ListReader(StampedScanReader):
         for i in indices:
             yield np.full((i + 1, 3), float(i + 1))
 
+    def source_files(self):
+        return []
+
 
 def test_joined_reader_drops_counts_and_anchors_odometry():
     # Odometry from its own origin, rotated: moving along its y axis at 2 m/s.

@@ -86,7 +86,8 @@ def paper_tables() -> dict[str, pd.DataFrame]:
         columns=["policy", "acc", "fp", "P", "FA_1k", "hn_acc"],
     )
     runtime = pd.DataFrame(
-        [("top1", 1.0, 224.2), ("qcsa", 0.723, 164.6)], columns=["policy", "gicp_q", "verifier_ms_q"]
+        [("Aggregate", "top1", 1.0, 224.2), ("Aggregate", "qcsa", 0.723, 164.6)],
+        columns=["descriptor", "policy", "gicp_q", "verifier_ms_q"],
     )
     return {
         "lib_sparse": lib_sparse,
@@ -190,8 +191,8 @@ FLIPS = [
     ("VI", "QCSA's FA/1k", "helipr_fixed", {"policy": "qcsa"}, "FA_1k", 90.0),
     ("VI", "QCSA accepts fewer", "helipr_fixed", {"policy": "llr_hardneg"}, "fp", 100),
     ("VI", "QCSA's HN-acc", "helipr_fixed", {"policy": "qcsa"}, "hn_acc", 0.05),
-    ("runtime", "QCSA's expected", "runtime", {"policy": "qcsa"}, "verifier_ms_q", 230.0),
-    ("runtime", "On the aliasing-heavy", "runtime", {"policy": "qcsa"}, "gicp_q", 1.2),
+    ("runtime", "QCSA's expected", "runtime", {"descriptor": "Aggregate", "policy": "qcsa"}, "verifier_ms_q", 230.0),
+    ("runtime", "On the aliasing-heavy", "runtime", {"descriptor": "Aggregate", "policy": "qcsa"}, "gicp_q", 1.2),
 ]
 
 

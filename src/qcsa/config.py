@@ -13,6 +13,7 @@ Snakemake's ``config``.
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -96,10 +97,26 @@ class PoseFileConfig(Section):
     format: Literal["tum", "kitti"]
 
 
-class RealSourceConfig(Section):
-    """Fields every real-data source has; relative paths are resolved against ``root``."""
+def _existing_folder(root: str) -> str:
+    """A dataset root that is an existing folder (a relative one is resolved against the working directory)."""
+    if not Path(root).is_dir():
+        raise ValueError(f"no such dataset folder (working directory {Path.cwd()})")
+    return root
 
-    root: Annotated[str, Field(min_length=1)]
+
+#: The config template of each real-data source kind, named in its errors.
+SOURCE_TEMPLATES = {
+    "kitti": "config/kitti.yaml",
+    "mulran": "config/mulran.yaml",
+    "helipr": "config/helipr.yaml",
+    "rosbag": "config/snulib.yaml",
+}
+
+
+class RealSourceConfig(Section):
+    """Fields every real-data source has; relative paths are resolved against ``root``, an existing folder."""
+
+    root: Annotated[str, Field(min_length=1), AfterValidator(_existing_folder)]
     odometry: SourceOdometryConfig
     interpolation_tolerance_s: PositiveFloat
     scan_voxel_m: NonNegativeFloat
@@ -432,6 +449,13 @@ class DiagnosticsConfig(Section):
     converged_max_evaluations: PositiveInt
 
 
+class RuntimeConfig(Section):
+    """The runtime table (paper Sec. V-F): the timed sequence and the repeats of the admission timing."""
+
+    sequence: Name | None  # None: the evaluation sequence with the highest wrong-far top-1 rate
+    repeats: PositiveInt
+
+
 class SweepsConfig(Section):
     delta: list[Annotated[float, Field(gt=0, lt=1)]]
     horizon: list[Horizon]
@@ -458,6 +482,7 @@ class PipelineConfig(Section):
     pgo: PgoConfig
     seqslam: SeqSlamConfig
     diagnostics: DiagnosticsConfig
+    runtime: RuntimeConfig
     sweeps: SweepsConfig
 
     @model_validator(mode="after")
@@ -497,12 +522,25 @@ class PipelineConfig(Section):
         return self
 
 
+def _key_and_template(loc: tuple[Any, ...]) -> tuple[str, str]:
+    """The dotted config key of an error location and the config file that documents it.
+
+    Pydantic puts the tag of a real-data source in the location (``source.kitti.root``): the key the
+    user writes is ``source.root``, documented in that kind's template (``config/kitti.yaml``).
+    """
+    if len(loc) > 2 and loc[0] == "source" and loc[1] in SOURCE_TEMPLATES:
+        return ".".join(str(part) for part in (loc[0], *loc[2:])), SOURCE_TEMPLATES[loc[1]]
+    return ".".join(str(part) for part in loc) or "<root>", "config/config.yaml"
+
+
 def _format_error(error: dict[str, Any]) -> str:
-    path = ".".join(str(part) for part in error["loc"]) or "<root>"
+    path, template = _key_and_template(tuple(error["loc"]))
     if error["type"] == "extra_forbidden":
-        return f"config key '{path}': unknown key (check the spelling against config/config.yaml)"
+        return f"config key '{path}': unknown key (check the spelling against {template})"
     if error["type"] == "missing":
-        return f"config key '{path}': missing (every key of config/config.yaml is required)"
+        return f"config key '{path}': missing (every key of {template} is required)"
+    if template != "config/config.yaml":
+        return f"config key '{path}': {error['msg']} (got {error['input']!r}; see {template})"
     value = error["input"]
     if isinstance(value, dict):  # a whole section: the message names what is wrong in it
         return f"config key '{path}': {error['msg']}"

@@ -5,6 +5,10 @@ script imports changes. Rules therefore carry, as a param, a hash of the
 ``qcsa`` modules their script imports (directly or transitively), so a code
 change reruns exactly the jobs whose code it touches.
 
+A descriptor plugin (``"package.module:Class"``) lives outside ``qcsa``: its
+module's provenance, :func:`module_provenance`, is added to the hash of the
+jobs that run it.
+
 ``qcsa.config`` is left out: it only declares types and ranges, and the values
 a job uses reach it as params, which Snakemake tracks already. Without this,
 adding a config key anywhere would rerun every job of the pipeline.
@@ -14,6 +18,8 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib.metadata
+import importlib.util
 from pathlib import Path
 
 PACKAGE = "qcsa"
@@ -91,3 +97,17 @@ def code_hash(script: str | Path) -> str:
         digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def module_provenance(module: str) -> str:
+    """Short SHA-256 of an importable module's file, or ``dist==version`` of its package if it has no file."""
+    spec = importlib.util.find_spec(module)
+    if spec is None:
+        raise ModuleNotFoundError(f"no module named {module!r}")
+    if spec.has_location and spec.origin and Path(spec.origin).is_file():
+        return hashlib.sha256(Path(spec.origin).read_bytes()).hexdigest()[:16]
+    top = module.split(".")[0]
+    distributions = importlib.metadata.packages_distributions().get(top, [])
+    if not distributions:
+        raise ModuleNotFoundError(f"module {module!r} has neither a source file nor an installed distribution")
+    return ",".join(f"{name}=={importlib.metadata.version(name)}" for name in sorted(distributions))

@@ -11,6 +11,7 @@ CLAIM_TABLES = {
     "same_budget": rules.same_budget.output.csv,
     "qcs_ablation": rules.qcs_ablation_table.output.csv,
     "calibration_validity": rules.calibration_validity.output.csv,
+    "runtime": rules.runtime_table.output.csv,
 }
 
 

@@ -2,13 +2,19 @@
 # Stage files read these names and define none of their own lists that another file extends.
 
 import os
+import sys
 
-from qcsa.config import validate_config
+from qcsa.config import ConfigError, validate_config
 from qcsa.provenance import code_hash
 
 # Validate the merged config (config.yaml + --configfile + --config) and write
-# the typed values back: nested --config values arrive as strings.
-_validated = validate_config(config)
+# the typed values back: nested --config values arrive as strings. A bad config
+# prints its message alone (no traceback lines) and exits with status 1.
+try:
+    _validated = validate_config(config)
+except ConfigError as error:
+    print(error, file=sys.stderr)
+    sys.exit(1)
 config.clear()
 config.update(_validated.model_dump())
 

@@ -2,7 +2,9 @@
 # Simulated: ray-cast from the embedded world. Real data (source.kind kitti, mulran, helipr, rosbag):
 # odometry from the configured pose file or KISS-ICP on every scan, then keyframes and scans imported.
 
-from qcsa.io.sources import minimum_keyframes, parse_source, source_path, stream_settings
+from qcsa.io.keyframes import minimum_keyframes
+from qcsa.io.registry import source_manifest
+from qcsa.io.sources import parse_source, source_path, stream_settings
 
 SOURCE = config["source"]
 
@@ -15,10 +17,12 @@ def odometry_file(wildcards):
 
 
 def min_keyframes(wildcards):
-    """Keyframes an evaluation sequence needs for one full segment beyond the exclusion (training: one)."""
+    """Keyframes an evaluation sequence needs for one full segment of the longest configured horizon (main
+    or sweep) beyond the exclusion; a training sequence needs one."""
     if wildcards.seq not in SEQUENCES:
         return 1
-    return minimum_keyframes(config["retrieval"]["exclusion_frames"], config["qcsa"]["horizon"][1])
+    longest = max(horizon[1] for horizon in HORIZONS.values())
+    return minimum_keyframes(config["retrieval"]["exclusion_frames"], longest)
 
 
 if SOURCE["kind"] == "simulated":
@@ -44,6 +48,7 @@ if SOURCE["kind"] == "simulated":
             route_spec=lambda wc: config["simulation"]["routes"][wc.seq],
             odometry=config["simulation"]["odometry"],
             keyframes=config["keyframes"],
+            min_keyframes=min_keyframes,
             code=code("simulate_sequence.py"),
         message:
             "--- Simulating sequence {wildcards.seq}."
@@ -88,6 +93,9 @@ else:
             ),
             keyframes=config["keyframes"],
             min_keyframes=min_keyframes,
+            # Sizes and modification times of the raw files (qcsa.io.registry.source_manifest): editing or
+            # replacing a scan, stamp, calibration or pose file reruns the import and everything after it.
+            raw_files=lambda wc: source_manifest(parse_source(SOURCE), wc.seq),
             code=code("import_sequence.py"),
         message:
             "--- Importing sequence {wildcards.seq} from {params.source[kind]}."

@@ -1,7 +1,8 @@
 # Global descriptors and score matrices (docs/architecture.md): training of the learned families, one
 # descriptor per keyframe, within- and cross-sequence score matrices.
 
-from qcsa.descriptors.registry import resolve_kind
+from qcsa.descriptors.registry import plugin_module, resolve_kind
+from qcsa.provenance import module_provenance
 
 SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
 
@@ -9,6 +10,17 @@ SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
 def is_learned(descriptor):
     """Whether a configured family is a network with weights (qcsa.descriptors.learned)."""
     return getattr(resolve_kind(config["descriptors"][descriptor]["kind"]), "learned", False)
+
+
+def descriptor_code(script_hash, descriptor):
+    """A rule's code param: ``script_hash`` (code() of its script), and for a plugin kind also its module's hash
+    or package version (qcsa.provenance.module_provenance), so editing a plugin reruns the jobs that run it."""
+    plugin = plugin_module(config["descriptors"][descriptor]["kind"])
+    return script_hash if plugin is None else f"{script_hash}+{module_provenance(plugin)}"
+
+
+EXTRACT_CODE = code("extract_descriptors.py")
+SCORE_CODE = code("score_matrix.py")
 
 
 def descriptor_threads(wildcards):
@@ -64,7 +76,7 @@ rule extract_descriptors:
     threads: descriptor_threads
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
-        code=code("extract_descriptors.py"),
+        code=lambda wc: descriptor_code(EXTRACT_CODE, wc.descriptor),
     message:
         "--- Extracting {wildcards.descriptor} descriptors of {wildcards.seq}."
     script:
@@ -86,7 +98,7 @@ rule score_matrix:
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
-        code=code("score_matrix.py"),
+        code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
     message:
         "--- Scoring {wildcards.descriptor} on {wildcards.seq}."
     script:
@@ -112,7 +124,7 @@ rule cross_score_matrix:
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
-        code=code("score_matrix.py"),
+        code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
     message:
         "--- Scoring {wildcards.descriptor} queries of {wildcards.query_seq} against {wildcards.database_seq}."
     script:

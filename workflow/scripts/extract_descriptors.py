@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from qcsa.descriptors.base import require_finite
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
@@ -29,6 +30,7 @@ if isinstance(descriptor, LearnedDescriptor):
     descriptors, seconds = descriptor.extract(scans, snakemake.threads)
 else:
     descriptors, seconds = descriptor.compute_all(scans)
+require_finite(descriptors, snakemake.wildcards.descriptor, sequence.name)
 timing = {
     "scans": len(sequence),
     "extract_s": seconds,

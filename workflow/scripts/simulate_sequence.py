@@ -26,5 +26,6 @@ summary = simulate_sequence(
     seq,
     params.world_seed,
     Path(snakemake.output.keyframes).parent,
+    params.min_keyframes,
 )
 log.info("%s: %s", seq, summary)

@@ -51,6 +51,24 @@ class Descriptor(ABC):
         return np.stack(results), seconds
 
 
+def require_finite(descriptors: np.ndarray, family: str, sequence: str) -> np.ndarray:
+    """``descriptors`` (N, ...) stacked per scan, unchanged; ValueError naming the first scan with NaN or inf.
+
+    A non-finite descriptor would poison every score it enters, so extraction
+    stops at it instead of storing it and letting ``distances()`` fail later.
+    """
+    descriptors = np.asarray(descriptors)
+    if descriptors.dtype.kind in "fc":
+        bad = ~np.isfinite(descriptors.reshape(len(descriptors), -1)).all(axis=1)
+        if bad.any():
+            scans = np.flatnonzero(bad)
+            raise ValueError(
+                f"descriptor {family!r}, sequence {sequence!r}: compute() returned NaN or infinite values for "
+                f"{len(scans)} of {len(descriptors)} scans, first at scan index {scans[0]}"
+            )
+    return descriptors
+
+
 def as_points(points: np.ndarray) -> np.ndarray:
     """A scan as float64 (n, 3) x, y, z in metres (a 4th intensity column is dropped).
 

@@ -78,6 +78,11 @@ def resolve_kind(kind: str) -> type[Descriptor]:
     return cls
 
 
+def plugin_module(kind: str) -> str | None:
+    """The module name of a ``"package.module:Class"`` kind; None for a built-in (a ``qcsa`` module)."""
+    return None if kind in BUILTINS else kind.split(":")[0]
+
+
 def validate_params(kind: str, params: dict[str, Any]) -> dict[str, Any]:
     """``params`` checked and converted against the constructor of ``kind``; ValueError lists every problem."""
     cls = resolve_kind(kind)

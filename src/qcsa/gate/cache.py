@@ -21,6 +21,7 @@ again.
 from __future__ import annotations
 
 import hashlib
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from qcsa.config import GateConfig
 from qcsa.gate.registration import gate_pairs
 from qcsa.gate.table import (
     SETTING_COLUMNS,
+    GateTableError,
     lookup,
     read_gate_table,
     registration_settings,
@@ -41,6 +43,8 @@ from qcsa.gate.table import (
     write_gate_table,
 )
 from qcsa.io.scans import ScanStore
+
+log = logging.getLogger(__name__)
 
 #: Bytes read at a time when hashing scan files.
 _HASH_CHUNK = 1 << 24
@@ -116,6 +120,21 @@ def update_gate_table(
     return merged.sort_values(["q", "t"], ignore_index=True), len(new)
 
 
+def read_cache(path: Path) -> pd.DataFrame | None:
+    """The cached gate rows at ``path``; None if there is none or it is unreadable (a warning names it).
+
+    An unreadable entry (truncated by a full disk, written by a broken copy) is
+    discarded rather than stopping the run: its pairs are registered again.
+    """
+    if not path.is_file():
+        return None
+    try:
+        return read_gate_table(path)
+    except GateTableError as exc:
+        log.warning("discarding the unreadable gate cache %s, its pairs are registered again (%s)", path, exc)
+        return None
+
+
 @dataclass(frozen=True)
 class GateRun:
     """What one gate job did: the requested rows and how many pairs it registered or reused."""
@@ -146,7 +165,7 @@ def run_gate(
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if len(np.unique(pairs, axis=0)) != len(pairs):
         raise ValueError("the requested pairs must be unique")
-    existing = read_gate_table(cache_path) if cache_path.is_file() else None
+    existing = read_cache(cache_path)
     n_stale = 0
     if existing is not None and len(pairs):
         requested = pd.DataFrame({"q": pairs[:, 0], "t": pairs[:, 1], "yaw": init_yaw})

@@ -20,6 +20,9 @@ import pyarrow.parquet as pq
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 
+#: What to do about a truncated or corrupt pipeline file (an interrupted copy, a full disk).
+REBUILD_HINT = "delete it and rerun the pipeline to rebuild it"
+
 #: Schema metadata key of the JSON metadata :func:`write_parquet` stores.
 METADATA_KEY = b"qcsa"
 
@@ -38,7 +41,7 @@ def read_parquet(
     try:
         arrow = pq.read_table(path)
     except Exception as exc:  # pyarrow raises several types for unreadable files
-        raise error(f"{path}: not a readable parquet file ({exc})") from None
+        raise error(f"{path}: not a readable parquet file ({exc}); {REBUILD_HINT}") from None
     raw = (arrow.schema.metadata or {}).get(METADATA_KEY)
     return arrow.to_pandas(), None if raw is None else json.loads(raw)
 
@@ -73,7 +76,7 @@ def read_npz(
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
     except Exception as exc:  # zipfile / numpy raise several types for unreadable files
-        raise error(f"{path}: not a readable .npz file ({exc})") from None
+        raise error(f"{path}: not a readable .npz file ({exc}); {REBUILD_HINT}") from None
     missing = [key for key in keys if key not in arrays]
     if missing:
         raise error(f"{path}: missing keys {missing} (expected {list(keys)})")

@@ -82,7 +82,14 @@ class HeliprReader(StampedScanReader):
         return self._stamps.copy()
 
     def reference(self) -> Trajectory:
-        return read_tum(self.source / "LiDAR_GT" / f"global_{self.sensor}_gt.txt", stamps_in_ns=True)
+        return read_tum(self.reference_file, stamps_in_ns=True)
+
+    @property
+    def reference_file(self) -> Path:
+        return self.source / "LiDAR_GT" / f"global_{self.sensor}_gt.txt"
+
+    def source_files(self) -> list[Path]:
+        return [self.reference_file, *self.scan_files]
 
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:

@@ -1,9 +1,10 @@
-"""Motion-based keyframe selection."""
+"""Motion-based keyframe selection, and the number of keyframes an evaluation sequence needs."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from qcsa.io.errors import SequenceFormatError
 from qcsa.poses import rotation_angle_between
 
 
@@ -37,3 +38,22 @@ def select_keyframes(
             keep.append(i)
             last = i
     return np.asarray(keep, dtype=np.int64)
+
+
+def minimum_keyframes(exclusion_frames: int, horizon_max: int) -> int:
+    """Keyframes a sequence needs for one query with a retrievable database keyframe and a full segment.
+
+    A query q has database keyframes t <= q - ``exclusion_frames`` and its segment spans
+    q .. q + ``horizon_max`` - 1, so N >= exclusion_frames + horizon_max. ``horizon_max`` is the
+    largest ``horizon[1]`` of ``qcsa.horizon`` and ``sweeps.horizon``.
+    """
+    return exclusion_frames + horizon_max
+
+
+def require_keyframes(source: str, selected: int, min_keyframes: int) -> None:
+    """SequenceFormatError naming ``source`` if its ``selected`` keyframes are fewer than ``min_keyframes``."""
+    if selected < min_keyframes:
+        raise SequenceFormatError(
+            f"{source}: {selected} keyframes, too short for the segment horizon (at least {min_keyframes} = "
+            "retrieval.exclusion_frames + the largest horizon[1] of qcsa.horizon and sweeps.horizon needed)"
+        )

@@ -95,6 +95,9 @@ class KittiReader(StampedScanReader):
         lidar = camera_to_lidar_poses(read_kitti_poses(self.poses_file), tr)
         return Trajectory(self.poses_file, None, matrices_to_poses(lidar))
 
+    def source_files(self) -> list[Path]:
+        return [self.folder / "times.txt", self.folder / "calib.txt", self.poses_file, *self.scan_files]
+
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:
             records = read_records(self.scan_files[i], KITTI_POINT)

@@ -100,6 +100,9 @@ class MulranReader(StampedScanReader):
     def sensor_in_body(self) -> np.ndarray:
         return self.base_to_lidar
 
+    def source_files(self) -> list[Path]:
+        return [self.source / "global_pose.csv", *self.scan_files]
+
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:
             records = read_records(self.scan_files[i], MULRAN_POINT)

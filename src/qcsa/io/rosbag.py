@@ -135,6 +135,11 @@ class RosbagReader(StampedScanReader):
     def scan_stamps(self) -> np.ndarray:
         return self._stamps.copy()
 
+    def source_files(self) -> list[Path]:
+        """The bag (a ROS 1 file, or every file of a ROS 2 bag folder) and the reference pose file."""
+        bag = sorted(p for p in self.source.rglob("*") if p.is_file()) if self.source.is_dir() else [self.source]
+        return [*bag, self.reference_file]
+
     def reference(self) -> Trajectory:
         return read_trajectory(self.reference_file, self.reference_format)
 

@@ -10,8 +10,7 @@ from pathlib import Path
 from pydantic import TypeAdapter
 
 from qcsa.config import KeyframeConfig, RealSourceConfig, SourceConfig
-from qcsa.io.errors import SequenceFormatError
-from qcsa.io.keyframes import select_keyframes
+from qcsa.io.keyframes import require_keyframes, select_keyframes
 from qcsa.io.reader import import_sequence
 from qcsa.io.stream import StampedScanReader
 
@@ -36,15 +35,6 @@ def stream_settings(raw: dict) -> dict:
     return {**{key: value for key, value in raw.items() if key not in ignored}, "kiss_icp": raw["odometry"]["kiss_icp"]}
 
 
-def minimum_keyframes(exclusion_frames: int, horizon_max: int) -> int:
-    """Keyframes a sequence needs for one query with a retrievable database keyframe and a full segment.
-
-    A query q has database keyframes t <= q - ``exclusion_frames`` and its segment spans
-    q .. q + ``horizon_max`` - 1, so N >= exclusion_frames + horizon_max.
-    """
-    return exclusion_frames + horizon_max
-
-
 def import_real_sequence(
     reader: StampedScanReader, out_dir: str | Path, keyframes: KeyframeConfig, min_keyframes: int
 ) -> dict[str, int]:
@@ -53,11 +43,7 @@ def import_real_sequence(
     Returns the counts of stream scans, scans dropped outside the trajectories and keyframes.
     """
     frame_ids, _, _, odo = reader.poses()
-    selected = len(select_keyframes(odo[:, :3], odo[:, 3:], keyframes.min_translation_m, keyframes.min_rotation_deg))
-    if selected < min_keyframes:
-        raise SequenceFormatError(
-            f"{reader.source}: {selected} keyframes, too short for the segment horizon "
-            f"(at least {min_keyframes} = retrieval.exclusion_frames + qcsa.horizon[1] needed)"
-        )
+    selected = select_keyframes(odo[:, :3], odo[:, 3:], keyframes.min_translation_m, keyframes.min_rotation_deg)
+    require_keyframes(reader.source, len(selected), min_keyframes)
     written = import_sequence(reader, out_dir, keyframes.min_translation_m, keyframes.min_rotation_deg)
     return {"scans": len(frame_ids) + reader.dropped, "dropped": reader.dropped, "keyframes": written}

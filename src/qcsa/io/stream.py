@@ -80,6 +80,10 @@ class StampedScanReader(SequenceReader):
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         """The scans at the given increasing stream positions, as (n, >=3) arrays in the sensor frame."""
 
+    @abstractmethod
+    def source_files(self) -> list[Path]:
+        """Every raw file the reader reads (stamps, calibration, reference poses, scans, bags)."""
+
     def sensor_in_body(self) -> np.ndarray:
         """4x4 pose of the sensor in the frame the reference trajectory tracks (identity: the sensor itself)."""
         return np.eye(4)

@@ -9,10 +9,10 @@ and whether the test passes. ``holds`` is "yes", "no" or "n.a.": n.a. when the C
 The checks read the columns of the table writers: Table I ``lib_sparse`` (Aggregate rows per policy,
 and the odometry row), II ``icp_dependence`` (one row per policy, gate off/on), III ``qcs_sensitivity``
 (``param``/``value`` rows), IV ``same_budget`` (one row per policy), V ``qcs_ablation`` (one row per
-stage). Table VI (``helipr_fixed``) and the runtime section (``runtime``) have no writer yet; their
-checks expect one row per ``policy``: Table VI ``top1_same_acc``, ``llr_hardneg`` and ``qcsa`` with
-columns ``acc, fp, P, FA_1k, hn_acc``; runtime ``top1`` and ``qcsa`` with ``gicp_q`` (on the timed
-sequence) and ``verifier_ms_q`` (the expected online verifier cost per query, ms).
+stage), the runtime section ``runtime`` (the Aggregate row per policy, ``top1`` and ``qcsa``: ``gicp_q`` on
+the timed sequence and ``verifier_ms_q``, the expected online verifier cost per query, ms). Table VI
+(``helipr_fixed``) has no writer yet; its checks expect one row per ``policy``, ``top1_same_acc``,
+``llr_hardneg`` and ``qcsa``, with columns ``acc, fp, P, FA_1k, hn_acc``.
 """
 
 from __future__ import annotations
@@ -347,9 +347,9 @@ CLAIMS = (
     Claim("VI", "QCSA's HN-acc is below HardNeg LLR Test's", "0.029 vs 0.046",
           _compare(_policy(QCSA), _policy("llr_hardneg"), "hn_acc", "{:.3f}", operator.lt)),
     Claim("runtime", "QCSA's expected online verifier cost per query is below Top1+G-ICP's", "164.6 vs 224.2 ms/q",
-          _compare(_policy(QCSA), _policy("top1"), "verifier_ms_q", "{:.1f}", operator.lt, " ms/q")),
+          _compare(_aggregate(QCSA), _aggregate("top1"), "verifier_ms_q", "{:.1f}", operator.lt, " ms/q")),
     Claim("runtime", "On the aliasing-heavy sequence QCSA runs G-ICP on fewer than one candidate per query", "0.723",
-          _below(_policy(QCSA), "gicp_q", 1.0, "{:.3f}")),
+          _below(_aggregate(QCSA), "gicp_q", 1.0, "{:.3f}")),
 )  # fmt: skip
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from qcsa.config import KeyframeConfig, SimulationConfig
-from qcsa.io.keyframes import select_keyframes
+from qcsa.io.keyframes import require_keyframes, select_keyframes
 from qcsa.io.scans import RangeImageWriter
 from qcsa.io.sequence import keyframe_table, write_keyframes
 from qcsa.sim.lidar import RaycastLidar
@@ -75,9 +75,13 @@ def simulate_sequence(
     name: str,
     world_seed: int,
     out_dir: str | Path,
+    min_keyframes: int = 1,
     progress: bool = True,
 ) -> dict:
     """Write sequence ``name`` (keyframes.parquet and scans/) to ``out_dir``; return a summary.
+
+    A route with fewer than ``min_keyframes`` keyframes
+    (:func:`qcsa.io.keyframes.minimum_keyframes`) raises SequenceFormatError before anything is written.
 
     The world is ``sim.world`` with seed ``world_seed`` (``sim.world.seed`` for
     evaluation sequences, ``sim.training_world_seed`` for training ones). One
@@ -88,10 +92,11 @@ def simulate_sequence(
     """
     started = time.perf_counter()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     world = world_for(sim, world_seed)
     lidar = RaycastLidar(*world.mesh(), sim.lidar)
     route, index, odometry = keyframe_poses(sim, keyframes, name, world, lidar, progress)
+    require_keyframes(f"simulated sequence {name}", len(index), min_keyframes)
+    out_dir.mkdir(parents=True, exist_ok=True)
     seed = sim.routes[name].seed
     writer = RangeImageWriter(out_dir / "scans", len(index), lidar.elevation, lidar.azimuth)
     for k, frame in enumerate(tqdm(index, desc=f"ray-cast {name}", unit="scan", disable=not progress)):

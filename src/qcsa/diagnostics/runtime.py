@@ -1,0 +1,308 @@
+"""Wallclock cost of the online verifier stage (paper Sec. V-F) on one evaluation sequence, one thread.
+
+Per descriptor family, on the timed sequence (by default the aliasing-heavy one: the highest wrong-far
+top-1 rate of the dataset table, :func:`aliasing_heavy_sequence`):
+
+* **QCSA's descriptor-stage overhead**, ms per query (:func:`time_qcsa_admission`): the per-query work
+  of admission from the sequence's score file and its LOSO fold, repeated: candidate segment paths,
+  LLR lookups, best segments, the boundary a_delta and the representatives
+  (:func:`qcsa.admission.qcsa.triggered_representatives`), then motion clusters on the odometry and
+  suppression (:func:`qcsa.admission.qcsa.suppressed_insertion`). Offline calibration, descriptor
+  extraction and the score matrix are not timed, nor is reading the gate decisions suppression needs
+  (the verifier's answers). Every query is processed in one batch; ms per query is the batch time over
+  the sequence's query groups (:func:`qcsa.metrics.query_groups`).
+* **G-ICP/q** of QCSA and Top1+G-ICP: gate evaluations over query groups on that sequence, from the
+  factor files' counters (the paper's definition); the timed admission must evaluate exactly QCSA's
+  counted pairs.
+* **Gate cost** (:func:`time_registrations`): every unique pair either policy gated on the sequence
+  (Top1's proposals and QCSA's evaluated representatives) registered afresh in one thread, each from
+  its two stored scans: both scans preprocessed as the gate does (voxel grid and covariances,
+  :func:`qcsa.gate.registration.prepare_scan`) and registered (:func:`qcsa.gate.registration.register`);
+  reading the scans is not timed. ``align_ms`` is the registration alone (the gate table's
+  ``runtime_ms``).
+
+The expected online verifier cost per query (:func:`expected_verifier_ms`) is the descriptor-stage
+overhead plus G-ICP/q times the mean gate cost: Top1+G-ICP has no overhead beyond retrieval and gates
+every query, so its cost is the gate mean.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from qcsa.admission.factors import FactorSet, join_gate_results
+from qcsa.admission.proposals import PROPOSAL_COLUMNS
+from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered_representatives
+from qcsa.calibration import FoldCalibration
+from qcsa.config import GateConfig, LabelsConfig, QcsaConfig
+from qcsa.gate.cache import gate_requests
+from qcsa.gate.registration import prepare_scan, register
+from qcsa.gate.table import unique_requests
+from qcsa.io.scans import ScanStore
+from qcsa.labels import motion_clusters
+from qcsa.metrics import query_groups
+from qcsa.scores import ScoreFile
+
+log = logging.getLogger(__name__)
+
+#: The two policies of the runtime comparison (their factor files' names).
+TOP1, QCSA = "top1", "qcsa"
+AGGREGATE = "Aggregate"
+RUNTIME_CSV_COLUMNS = (
+    "seq", "descriptor", "policy", "queries", "gicp_evaluations", "gicp_q", "overhead_ms_q", "overhead_min_ms_q",
+    "overhead_max_ms_q", "gate_pairs", "gate_mean_ms", "gate_median_ms", "gate_p95_ms", "align_mean_ms",
+    "verifier_ms_q",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TimedSequence:
+    """The sequence the runtime table times, its wrong-far top-1 rate and whether the config named it."""
+
+    name: str
+    alias_rate: float
+    configured: bool
+
+
+def aliasing_heavy_sequence(dataset_rows: pd.DataFrame, sequences: list[str], requested: str | None = None
+                            ) -> TimedSequence:  # fmt: skip
+    """The timed sequence: ``requested`` when given, else the one of ``sequences`` with the highest
+    wrong-far top-1 rate (``alias_rate`` of the dataset table's rows, ``seq`` naming each; the first in
+    ``sequences`` order on ties; a NaN rate, no revisit query, is never chosen)."""
+    rates = dataset_rows.astype({"seq": str}).set_index("seq")["alias_rate"]
+    missing = [seq for seq in sequences if seq not in rates.index]
+    if missing:
+        raise ValueError(f"the dataset table has no rows for sequences {missing}")
+    rates = rates.loc[sequences]
+    if requested is not None:
+        if requested not in sequences:
+            raise ValueError(f"runtime.sequence {requested!r} is not an evaluation sequence {sequences}")
+        return TimedSequence(requested, float(rates[requested]), True)
+    if rates.isna().all():
+        raise ValueError("no evaluation sequence has a wrong-far top-1 rate (no revisit queries)")
+    name = str(rates.idxmax())
+    return TimedSequence(name, float(rates[name]), False)
+
+
+@dataclass(frozen=True)
+class AdmissionSettings:
+    """QCSA's operating point as the factor job runs it: delta, segment keys, suppression window (keyframes),
+    motion-cluster size (m) and the gate's thresholds."""
+
+    delta: float
+    segments: SegmentSettings
+    suppression_frames: int
+    cluster_size_m: float
+    gate: GateConfig
+
+    @classmethod
+    def from_config(cls, qcsa: QcsaConfig, labels: LabelsConfig, gate: GateConfig) -> "AdmissionSettings":
+        """The main operating point of the ``qcsa:``, ``labels:`` and ``gate:`` config sections."""
+        segments = SegmentSettings(qcsa.directions, tuple(qcsa.horizon), qcsa.representatives)
+        return cls(qcsa.delta, segments, qcsa.suppression_frames, labels.cluster_size_m, gate)
+
+
+@dataclass(frozen=True, eq=False)
+class TimedAdmission:
+    """QCSA's admission of one sequence and its wall time per query in each repeat."""
+
+    triggered: pd.DataFrame  # the triggered representatives (proposal columns and z), in anchor order
+    evaluated: np.ndarray  # (R,) bool: gated (triggered, not suppressed)
+    inserted: np.ndarray  # (R,) bool: became a loop factor
+    n_queries: int  # query groups of the sequence
+    ms_per_query: np.ndarray  # (repeats,) admission wall time over query groups, ms
+
+    @property
+    def evaluated_pairs(self) -> pd.DataFrame:
+        """The representatives QCSA asks the gate about, in proposal columns."""
+        return self.triggered.loc[self.evaluated, list(PROPOSAL_COLUMNS)].reset_index(drop=True)
+
+
+def time_qcsa_admission(
+    score_file: ScoreFile,
+    fold: FoldCalibration,
+    gate_table: pd.DataFrame,
+    odometry_xyz: np.ndarray,
+    settings: AdmissionSettings,
+    repeats: int,
+) -> TimedAdmission:
+    """QCSA's admission of one sequence timed ``repeats`` times (module docstring: what is timed).
+
+    ``gate_table`` holds the registrations of the triggered pairs (their pass/fail decides suppression,
+    read untimed); ``odometry_xyz`` (N, 3) are the odometry positions (m) the motion clusters follow.
+    """
+    if repeats < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    n_queries = query_groups(score_file)
+    elapsed_s = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        triggered = triggered_representatives(score_file, fold, settings.delta, settings.segments).triggered
+        scored = time.perf_counter()
+        accepts = join_gate_results(triggered[list(PROPOSAL_COLUMNS)], gate_table, settings.gate)["passed"]
+        resumed = time.perf_counter()
+        clusters = motion_clusters(odometry_xyz, cluster_size_m=settings.cluster_size_m)
+        evaluated, inserted = suppressed_insertion(
+            triggered["segment_id"].to_numpy(),
+            clusters[triggered[["q", "t"]].to_numpy(dtype=np.int64)],
+            accepts.to_numpy(),
+            settings.suppression_frames,
+        )
+        elapsed_s.append((scored - start) + (time.perf_counter() - resumed))
+    ms_per_query = 1e3 * np.asarray(elapsed_s) / n_queries if n_queries else np.full(repeats, np.nan)
+    return TimedAdmission(triggered, evaluated, inserted, n_queries, ms_per_query)
+
+
+def time_registrations(scans: ScanStore, pairs: np.ndarray, init_yaw: np.ndarray, config: GateConfig) -> pd.DataFrame:
+    """Each unique pair of ``pairs`` (M, 2) (q, t) with its initial yaw (M,) registered afresh, one thread.
+
+    Columns ``q, t, init_yaw``, ``gate_ms`` (both scans preprocessed, then registered, ms) and ``align_ms``
+    (the registration alone, ms); rows sorted by (q, t).
+    """
+    pairs, init_yaw = unique_requests(pairs, init_yaw, len(scans))
+    gate_ms, align_ms = np.zeros(len(pairs)), np.zeros(len(pairs))
+    for i, ((q, t), yaw) in enumerate(zip(pairs.tolist(), init_yaw.tolist())):
+        query_points, database_points = scans.load(q), scans.load(t)
+        start = time.perf_counter()
+        query, database = prepare_scan(query_points, config), prepare_scan(database_points, config)
+        registration = register(query, database, yaw, config)
+        gate_ms[i], align_ms[i] = 1e3 * (time.perf_counter() - start), registration.runtime_ms
+    return pd.DataFrame({"q": pairs[:, 0], "t": pairs[:, 1], "init_yaw": init_yaw, "gate_ms": gate_ms,
+                         "align_ms": align_ms})  # fmt: skip
+
+
+def expected_verifier_ms(gicp_q: float, gate_mean_ms: float, overhead_ms_q: float = 0.0) -> float:
+    """Expected online verifier cost per query, ms: ``overhead_ms_q + gicp_q * gate_mean_ms``."""
+    return overhead_ms_q + gicp_q * gate_mean_ms
+
+
+@dataclass(frozen=True, eq=False)
+class FamilyTiming:
+    """The runtime measurements of one descriptor family on the timed sequence."""
+
+    descriptor: str
+    seq: str
+    n_queries: int  # query groups
+    overhead_ms_q: np.ndarray  # (repeats,) QCSA's descriptor-stage overhead, ms per query
+    gate_evaluations: dict[str, int]  # policy (TOP1, QCSA) -> gate evaluations on the sequence
+    registrations: pd.DataFrame  # time_registrations of the unique pairs both policies gated
+
+
+def time_family(
+    score_file: ScoreFile,
+    fold: FoldCalibration,
+    gate_table: pd.DataFrame,
+    scans: ScanStore,
+    odometry_xyz: np.ndarray,
+    top1_proposals: pd.DataFrame,
+    factor_sets: dict[str, FactorSet],
+    settings: AdmissionSettings,
+    repeats: int,
+) -> FamilyTiming:
+    """Overhead, G-ICP/q counters and gate cost of one family on the score file's sequence.
+
+    ``factor_sets`` are the TOP1 and QCSA factor files of the family (their counters give G-ICP/q);
+    ``top1_proposals`` Top1's proposals (every one is gated).
+    """
+    seq = score_file.query_seq
+    admission = time_qcsa_admission(score_file, fold, gate_table, odometry_xyz, settings, repeats)
+    evaluations = {}
+    for policy in (TOP1, QCSA):
+        groups, evaluations[policy] = factor_sets[policy].counter(seq)
+        if groups != admission.n_queries:
+            raise ValueError(f"factors/{policy} counts {groups} query groups on {seq}, the score file "
+                             f"{admission.n_queries}")  # fmt: skip
+    if evaluations[QCSA] != int(admission.evaluated.sum()):
+        raise ValueError(
+            f"the timed QCSA admission evaluates {int(admission.evaluated.sum())} pairs on {seq}, its factor "
+            f"file counts {evaluations[QCSA]}: the factors were made with other settings"
+        )
+    pairs, init_yaw = gate_requests([top1_proposals, admission.evaluated_pairs], seq)
+    registrations = time_registrations(scans, pairs, init_yaw, settings.gate)
+    log.info(
+        "%s/%s: %d queries, overhead %s ms/q, G-ICP evaluations %s, %d unique gated pairs: mean %.1f ms",
+        score_file.descriptor, seq, admission.n_queries, np.round(admission.ms_per_query, 3), evaluations,
+        len(registrations), registrations["gate_ms"].mean(),
+    )  # fmt: skip
+    return FamilyTiming(score_file.descriptor, seq, admission.n_queries, admission.ms_per_query, evaluations,
+                        registrations)  # fmt: skip
+
+
+def _stat(values: np.ndarray, statistic) -> float:
+    return float(statistic(values)) if len(values) else np.nan
+
+
+def _policy_rows(descriptor: str, seq: str, n_queries: int, overhead_ms_q: np.ndarray, evaluations: dict[str, int],
+                 gate_ms: np.ndarray, align_ms: np.ndarray) -> list[dict]:  # fmt: skip
+    """The TOP1 and QCSA rows (RUNTIME_CSV_COLUMNS) of one family or of the pooled families; Top1 has no
+    overhead column (NaN) and no overhead in its verifier cost."""
+    shared = {
+        "seq": seq,
+        "descriptor": descriptor,
+        "queries": n_queries,
+        "gate_pairs": len(gate_ms),
+        "gate_mean_ms": _stat(gate_ms, np.mean),
+        "gate_median_ms": _stat(gate_ms, np.median),
+        "gate_p95_ms": _stat(gate_ms, lambda v: np.percentile(v, 95)),
+        "align_mean_ms": _stat(align_ms, np.mean),
+    }
+    overhead = {
+        TOP1: {"overhead_ms_q": np.nan, "overhead_min_ms_q": np.nan, "overhead_max_ms_q": np.nan},
+        QCSA: {
+            "overhead_ms_q": _stat(overhead_ms_q, np.mean),
+            "overhead_min_ms_q": _stat(overhead_ms_q, np.min),
+            "overhead_max_ms_q": _stat(overhead_ms_q, np.max),
+        },
+    }
+    rows = []
+    for policy in (TOP1, QCSA):
+        gicp_q = evaluations[policy] / n_queries if n_queries else np.nan
+        policy_overhead = 0.0 if policy == TOP1 else overhead[QCSA]["overhead_ms_q"]
+        rows.append(
+            shared
+            | overhead[policy]
+            | {
+                "policy": policy,
+                "gicp_evaluations": evaluations[policy],
+                "gicp_q": gicp_q,
+                "verifier_ms_q": expected_verifier_ms(gicp_q, shared["gate_mean_ms"], policy_overhead),
+            }
+        )
+    return rows
+
+
+def runtime_rows(timings: list[FamilyTiming]) -> pd.DataFrame:
+    """The runtime table's tidy rows: TOP1 and QCSA per family, then per policy the Aggregate over families
+    (queries and evaluations summed, G-ICP/q their ratio, overhead mean and min-max over every repeat of
+    every family, gate cost over every family's registrations)."""
+    rows = []
+    for timing in timings:
+        rows += _policy_rows(timing.descriptor, timing.seq, timing.n_queries, timing.overhead_ms_q,
+                             timing.gate_evaluations, timing.registrations["gate_ms"].to_numpy(),
+                             timing.registrations["align_ms"].to_numpy())  # fmt: skip
+    if timings:
+        rows += _policy_rows(
+            AGGREGATE,
+            timings[0].seq,
+            sum(t.n_queries for t in timings),
+            np.concatenate([t.overhead_ms_q for t in timings]),
+            {policy: sum(t.gate_evaluations[policy] for t in timings) for policy in (TOP1, QCSA)},
+            np.concatenate([t.registrations["gate_ms"].to_numpy() for t in timings]),
+            np.concatenate([t.registrations["align_ms"].to_numpy() for t in timings]),
+        )
+    return pd.DataFrame(rows, columns=list(RUNTIME_CSV_COLUMNS))
+
+
+def machine_description(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
+    """The CPU model (the first ``model name`` of ``cpuinfo``, else "unknown CPU") and the logical core count."""
+    path = Path(cpuinfo)
+    lines = path.read_text().splitlines() if path.is_file() else []
+    model = next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")), "unknown CPU")
+    return f"{model}, {os.cpu_count()} cores"

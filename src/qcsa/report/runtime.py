@@ -1,0 +1,80 @@
+"""The runtime table (paper Sec. V-F): QCSA's overhead, G-ICP/q, gate cost and expected verifier cost.
+
+The CSV holds the tidy rows of :func:`qcsa.diagnostics.runtime.runtime_rows` (one per (descriptor,
+policy), plus ``descriptor="Aggregate"`` per policy; columns
+:data:`qcsa.diagnostics.runtime.RUNTIME_CSV_COLUMNS`). The LaTeX table has one row per family, the two
+policies side by side, and the Aggregate row below a rule. Its numbers are timings: the one tracked table
+that differs between runs and machines.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from qcsa.diagnostics.runtime import AGGREGATE, QCSA, TOP1, TimedSequence
+from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
+from qcsa.report.tables import Column, escape_latex, latex_table
+
+OVERHEAD_KEYS = ("overhead_ms_q", "overhead_min_ms_q", "overhead_max_ms_q")
+RUNTIME_COLUMNS = [
+    Column("family", "Descriptor", "l"),
+    Column("queries", "Queries", fmt="{:.0f}"),
+    Column("overhead", "Overhead [ms/q]"),
+    Column("qcsa_gicp_q", "G-ICP/q QCSA", fmt="{:.3f}"),
+    Column("top1_gicp_q", "G-ICP/q Top1", fmt="{:.3f}"),
+    Column("gate_pairs", "Pairs", fmt="{:.0f}"),
+    Column("gate", "Gate mean/med./p95 [ms]"),
+    Column("top1_verifier", "Top1 cost [ms/q]", fmt="{:.1f}"),
+    Column("qcsa_verifier", "QCSA cost [ms/q]", fmt="{:.1f}"),
+]
+
+
+def family_view(rows: pd.DataFrame) -> pd.DataFrame:
+    """One LaTeX row per descriptor (the order of ``rows``): the two policies' columns side by side."""
+    view = []
+    for descriptor in dict.fromkeys(rows["descriptor"]):
+        by_policy = rows[rows["descriptor"] == descriptor].set_index("policy")
+        top1, qcsa = by_policy.loc[TOP1], by_policy.loc[QCSA]
+        view.append({
+            "family": DESCRIPTOR_LABELS.get(descriptor, descriptor),
+            "queries": qcsa["queries"],
+            "overhead": "{:.2f} ({:.2f}--{:.2f})".format(*qcsa[list(OVERHEAD_KEYS)]),
+            "qcsa_gicp_q": qcsa["gicp_q"],
+            "top1_gicp_q": top1["gicp_q"],
+            "gate_pairs": qcsa["gate_pairs"],
+            "gate": f"{qcsa['gate_mean_ms']:.1f}/{qcsa['gate_median_ms']:.1f}/{qcsa['gate_p95_ms']:.1f}",
+            "top1_verifier": top1["verifier_ms_q"],
+            "qcsa_verifier": qcsa["verifier_ms_q"],
+        })  # fmt: skip
+    return pd.DataFrame(view, columns=[c.key for c in RUNTIME_COLUMNS])
+
+
+def runtime_caption(sequence: TimedSequence, repeats: int, delta: float, machine: str) -> str:
+    """The LaTeX caption: the timed sequence (and why), threads, repeats, the machine and how to read it."""
+    chosen = "set by runtime.sequence" if sequence.configured else "the highest of the evaluation sequences"
+    seq = f"{escape_latex(sequence.name)} (wrong-far top-1 rate {sequence.alias_rate:.3f}, {chosen})"
+    return (
+        f"Online verifier cost on sequence {seq}, one thread, {escape_latex(machine)}. "
+        f"Overhead: QCSA's descriptor-stage admission at $\\delta={delta:g}$ (segment paths, LLR lookups, best "
+        f"segment, boundary, representatives, suppression) from the score file and the LOSO fold, ms per query, "
+        f"mean (min--max) over {repeats} repeats; calibration, extraction and score matrices excluded. "
+        "G-ICP/q: gate evaluations per query group on this sequence. Gate: every unique pair Top1+G-ICP or "
+        "QCSA gated on this sequence, registered afresh with both scans' preprocessing (voxel grid, "
+        "covariances), ms per registration. Cost: the expected online verifier cost per query, Top1 = "
+        "G-ICP/q $\\times$ gate mean; QCSA = overhead + G-ICP/q $\\times$ gate mean. Aggregate: queries and "
+        "evaluations summed over "
+        "families, overhead over every repeat, gate over every family's pairs. Timings differ between runs."
+    )
+
+
+def write_runtime_table(rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
+    """Write the LaTeX table (one row per family, the Aggregate below) and the tidy CSV of ``rows``."""
+    tex_path, csv_path = Path(tex_path), Path(csv_path)
+    tex_path.parent.mkdir(parents=True, exist_ok=True)
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    families = rows[rows["descriptor"] != AGGREGATE]
+    aggregate = family_view(rows[rows["descriptor"] == AGGREGATE])
+    tex_path.write_text(latex_table(family_view(families), RUNTIME_COLUMNS, caption, "tab:runtime", aggregate))
+    rows.to_csv(csv_path, index=False)

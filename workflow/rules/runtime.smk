@@ -1,0 +1,44 @@
+# The runtime table (paper Sec. V-F, docs/architecture.md): QCSA's descriptor-stage overhead, G-ICP/q and the gate
+# cost on the aliasing-heavy sequence (or config runtime.sequence), timed in one thread (qcsa.diagnostics.runtime).
+# The timed sequence is chosen when the job runs, from the dataset table, so the inputs cover every sequence.
+
+
+rule runtime_table:
+    """The online verifier cost per query of QCSA and Top1+G-ICP on the timed sequence, single-threaded."""
+    input:
+        dataset=rules.dataset_table.output.csv,
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+        scans=expand(f"{RESULTS}/sequences/{{seq}}/scans", seq=SEQUENCES),
+        # Descriptor outermost (params.descriptors), then sequence (params.sequences), in the next three lists.
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        folds=expand(
+            f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz",
+            descriptor=DESCRIPTORS,
+            seq=SEQUENCES,
+        ),
+        gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        top1_proposals=expand(f"{RESULTS}/proposals/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        top1_factors=expand(f"{RESULTS}/factors/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        qcsa_factors=expand(f"{RESULTS}/factors/qcsa/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+    output:
+        tex=f"{PAPER_TABLES}/runtime.tex",
+        csv=f"{RESULTS}/tables/runtime.csv",
+    log:
+        f"{LOGS}/runtime_table.log",
+    benchmark:
+        f"{BENCHMARKS}/runtime_table.tsv"
+    threads: 1
+    params:
+        descriptors=DESCRIPTORS,
+        sequences=SEQUENCES,
+        runtime=config["runtime"],
+        qcsa=qcsa_settings(
+            "delta", "directions", "representatives", "suppression_frames", horizon=HORIZONS[MAIN_HORIZON]
+        ),
+        labels=config["labels"],
+        gate=config["gate"],
+        code=code("runtime_table.py"),
+    message:
+        "--- Timing the online verifier stage (runtime table)."
+    script:
+        "../scripts/runtime_table.py"
