@@ -38,13 +38,13 @@ import numpy as np
 import pandas as pd
 
 from qcsa.admission.factors import FactorSet, join_gate_results
-from qcsa.admission.proposals import PROPOSAL_COLUMNS
+from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals
 from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered_representatives
 from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig, LabelsConfig, QcsaConfig
 from qcsa.gate.cache import gate_requests
 from qcsa.gate.registration import prepare_scan, register
-from qcsa.gate.table import unique_requests
+from qcsa.gate.table import read_gate_table, unique_requests
 from qcsa.io.scans import ScanStore
 from qcsa.labels import motion_clusters
 from qcsa.metrics import query_groups
@@ -233,6 +233,28 @@ def time_family(
     )  # fmt: skip
     return FamilyTiming(score_file.descriptor, seq, admission.n_queries, admission.ms_per_query, evaluations,
                         registrations)  # fmt: skip
+
+
+def time_family_files(
+    files: dict[str, str | Path],
+    scans: ScanStore,
+    odometry_xyz: np.ndarray,
+    settings: AdmissionSettings,
+    repeats: int,
+) -> FamilyTiming:
+    """:func:`time_family` from one family's files on the timed sequence: ``files`` maps ``scores``, ``folds``,
+    ``gate``, ``top1_proposals``, ``top1_factors`` and ``qcsa_factors`` to their paths."""
+    return time_family(
+        ScoreFile.load(files["scores"]),
+        FoldCalibration.load(files["folds"]),
+        read_gate_table(files["gate"]),
+        scans,
+        odometry_xyz,
+        read_proposals(files["top1_proposals"]),
+        {TOP1: FactorSet.load(files["top1_factors"]), QCSA: FactorSet.load(files["qcsa_factors"])},
+        settings,
+        repeats,
+    )
 
 
 def _stat(values: np.ndarray, statistic) -> float:
