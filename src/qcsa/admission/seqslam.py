@@ -1,6 +1,6 @@
 """SeqSLAM on descriptor score matrices (Milford & Wyeth 2012; paper Sec. V-B), as a loop-closure baseline.
 
-Facts from OpenSeqSLAM (``shared/specs/baselines.md`` §1), made causal for
+Facts from OpenSeqSLAM (``docs/reference_implementations.md``), made causal for
 online loop closure:
 
 1. **Local contrast enhancement** along the database axis: entry ``[q, t]``

@@ -7,7 +7,7 @@ tensor derived from one batch shares a :class:`CoordinateCache` holding the
 coordinate map of each tensor stride and the kernel maps, so a transposed
 convolution finds the finer coordinates again and a kernel map is built once.
 
-Semantics (both libraries; shared/specs/descriptors.md §6-8):
+Semantics (both libraries; docs/reference_implementations.md):
 
 * stride-1 convolution, odd kernel k: submanifold, output coordinates = input
   coordinates, ``out[c] = sum_d x[c + d t] @ W[index(d)]`` over the offsets
