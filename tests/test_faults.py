@@ -1,23 +1,27 @@
 """Bad input and faults (issue 17): each one fails early with one message naming the culprit, and leaves
 nothing stale or partial behind."""
 
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
 
-from qcsa.config import ConfigError, validate_config
+from qcsa.config import ConfigError, KeyframeConfig, validate_config
 from qcsa.descriptors import Descriptor
 from qcsa.descriptors.base import require_finite
 from qcsa.descriptors.registry import build_descriptor, plugin_module
 from qcsa.gate.cache import run_gate
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.files import REBUILD_HINT
+from qcsa.io.kitti import KittiReader
 from qcsa.io.registry import source_manifest
-from qcsa.io.sources import parse_source
+from qcsa.io.sources import import_real_sequence, parse_source
+from qcsa.io.trajectory import Trajectory, matrices_to_poses
 from qcsa.provenance import module_provenance
 from qcsa.scores import ScoreFile, ScoreFormatError
 from qcsa.sim.generate import simulate_sequence
@@ -152,6 +156,46 @@ def test_editing_a_raw_file_plans_the_import_again(kitti_root, tmp_path):
     output = edited.stdout + edited.stderr
     assert edited.returncode == 0, output[-3000:]
     assert "import_sequence" in output and "Params have changed since last execution" in output, output[-3000:]
+
+
+def test_a_truncated_scan_that_is_not_a_keyframe_stops_the_import_naming_the_file(kitti_root, tmp_path):
+    # Keyframes of this circle at 5 m / 90 deg are frames 0, 3, 6, 9 (tests/test_io_kitti.py): frame 4 is
+    # never read by the import, and the import must still refuse the stream.
+    poses = circle_poses(12)
+    odometry = Trajectory(kitti_root / "poses" / "00.txt", np.arange(12) * 0.1, matrices_to_poses(poses))
+    scan = kitti_root / "sequences" / "00" / "velodyne" / "000004.bin"
+    scan.write_bytes(scan.read_bytes()[:-3])
+    keyframes = KeyframeConfig(min_translation_m=5.0, min_rotation_deg=90.0)
+    with pytest.raises(SequenceFormatError, match="000004.bin: .* not a multiple of the 16-byte point record"):
+        import_real_sequence(KittiReader(kitti_root, "00", odometry, 0.01, 0.0), tmp_path / "seq", keyframes, 4)
+    assert not (tmp_path / "seq").exists()
+
+
+# ----------------------------------------------------------------------------- item 8: Ctrl-C
+
+
+def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
+    """SIGINT leaves the running job's outputs flagged incomplete; the default profile's rerun-incomplete makes
+    the same command start that job over instead of refusing (run from the repository root, as a user does)."""
+    overlay = tmp_path / "overlay.yaml"
+    overlay.write_text(yaml.safe_dump({"dataset": "faults_sigint", "paper_tables_dir": "results/faults_sigint/t"}))
+    target = "results/faults_sigint/sequences/t02/keyframes.parquet"
+    command = [
+        sys.executable, "-m", "snakemake", "--cores", "1", "--directory", str(tmp_path), target,
+        "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
+    ]  # fmt: skip
+    first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = tmp_path / "logs" / "faults_sigint" / "simulate_sequence" / "t02.log"
+    deadline = time.monotonic() + 120
+    while not log.exists() and first.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    first.send_signal(signal.SIGINT)
+    interrupted = first.communicate(timeout=120)[0]
+    assert first.returncode != 0, interrupted[-2000:]
+    resumed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    output = resumed.stdout + resumed.stderr
+    assert resumed.returncode == 0 and "simulate_sequence" in output, output[-3000:]
+    assert (tmp_path / target).is_file()
 
 
 # ----------------------------------------------------------------------------- item 6: source.root

@@ -91,6 +91,9 @@ class HeliprReader(StampedScanReader):
     def source_files(self) -> list[Path]:
         return [self.reference_file, *self.scan_files]
 
+    def scan_file_layouts(self) -> list[tuple[Path, np.dtype]]:
+        return [(path, record_layout(self.sensor, int(path.stem))) for path in self.scan_files]
+
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:
             path = self.scan_files[i]

@@ -98,6 +98,9 @@ class KittiReader(StampedScanReader):
     def source_files(self) -> list[Path]:
         return [self.folder / "times.txt", self.folder / "calib.txt", self.poses_file, *self.scan_files]
 
+    def scan_file_layouts(self) -> list[tuple[Path, np.dtype]]:
+        return [(path, KITTI_POINT) for path in self.scan_files]
+
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:
             records = read_records(self.scan_files[i], KITTI_POINT)

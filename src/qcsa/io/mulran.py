@@ -103,6 +103,9 @@ class MulranReader(StampedScanReader):
     def source_files(self) -> list[Path]:
         return [self.source / "global_pose.csv", *self.scan_files]
 
+    def scan_file_layouts(self) -> list[tuple[Path, np.dtype]]:
+        return [(path, MULRAN_POINT) for path in self.scan_files]
+
     def raw_scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         for i in indices:
             records = read_records(self.scan_files[i], MULRAN_POINT)

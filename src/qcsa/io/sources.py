@@ -42,6 +42,7 @@ def import_real_sequence(
 
     Returns the counts of stream scans, scans dropped outside the trajectories and keyframes.
     """
+    reader.check_scan_files()
     frame_ids, _, _, odo = reader.poses()
     selected = select_keyframes(odo[:, :3], odo[:, 3:], keyframes.min_translation_m, keyframes.min_rotation_deg)
     require_keyframes(reader.source, len(selected), min_keyframes)

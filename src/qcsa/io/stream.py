@@ -28,15 +28,22 @@ from qcsa.io.reader import Frame, SequenceReader
 from qcsa.io.trajectory import Trajectory, matrices_to_poses, poses_at_scans, poses_to_matrices
 
 
-def read_records(path: Path, dtype: np.dtype) -> np.ndarray:
-    """A binary scan file as an array of packed ``dtype`` records; its size must be a multiple of the record size."""
+def record_file_error(path: Path, dtype: np.dtype) -> str | None:
+    """Why ``path`` is not a file of packed ``dtype`` records (missing, or a size that is not a multiple of the
+    record size), or None when it is one."""
     if not path.is_file():
-        raise SequenceFormatError(f"{path}: scan file not found")
+        return f"{path}: scan file not found"
     size = path.stat().st_size
     if size % dtype.itemsize:
-        raise SequenceFormatError(
-            f"{path}: {size} bytes is not a multiple of the {dtype.itemsize}-byte point record"
-        )
+        return f"{path}: {size} bytes is not a multiple of the {dtype.itemsize}-byte point record"
+    return None
+
+
+def read_records(path: Path, dtype: np.dtype) -> np.ndarray:
+    """A binary scan file as an array of packed ``dtype`` records; its size must be a multiple of the record size."""
+    error = record_file_error(path, dtype)
+    if error:
+        raise SequenceFormatError(error)
     return np.fromfile(path, dtype=dtype)
 
 
@@ -87,6 +94,21 @@ class StampedScanReader(SequenceReader):
     def sensor_in_body(self) -> np.ndarray:
         """4x4 pose of the sensor in the frame the reference trajectory tracks (identity: the sensor itself)."""
         return np.eye(4)
+
+    def scan_file_layouts(self) -> list[tuple[Path, np.dtype]]:
+        """(file, point record) of every scan file of the stream; empty for sources without one file per scan."""
+        return []
+
+    def check_scan_files(self) -> None:
+        """Raise :class:`SequenceFormatError` unless every scan file of the stream (keyframe or not) is readable.
+
+        Only sizes are checked (one ``stat`` per file), so an import that reads the keyframe scans
+        alone still reports a truncated scan anywhere in the stream, naming the first and the count.
+        """
+        errors = [error for path, dtype in self.scan_file_layouts() if (error := record_file_error(path, dtype))]
+        if errors:
+            more = f" (and {len(errors) - 1} more bad scan files)" if len(errors) > 1 else ""
+            raise SequenceFormatError(f"{errors[0]}{more}: replace the file(s) or remove the scan and its stamp")
 
     def scans(self, indices: np.ndarray) -> Iterator[np.ndarray]:
         """float32 (n, 3) scans at the given stream positions with no-return points dropped (not downsampled)."""
