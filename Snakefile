@@ -24,6 +24,11 @@ min_version("9.0")
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
+# `snakemake --report results/<dataset>/report.html` after `all` (make report): the figures and table CSVs
+# marked with report() in the rule files, grouped by paper table and descriptor.
+report: "report/workflow.rst"
+
+
 # Shared paths, helpers and policy lists first, then one file per stage in pipeline order.
 include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
@@ -38,7 +43,21 @@ include: "workflow/rules/runtime.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/ate_attribution.smk"
 include: "workflow/rules/admission_diagnostics.smk"
+include: "workflow/rules/robust_backends.smk"
+
+
+# Table VI, the fixed transfer to the bridge world (`transfer: null` skips it).
+if TRANSFER_STUDY:
+
+    include: "workflow/rules/transfer_data.smk"
+    include: "workflow/rules/transfer.smk"
+
+
 include: "workflow/rules/claims.smk"
+# Outside `all`: the worlds study (snakemake -j2 worlds) and the shipped checkpoints weights/<family>.pt
+# (snakemake -j2 train_weights).
+include: "workflow/rules/worlds.smk"
+include: "workflow/rules/train_weights.smk"
 
 
 rule all:
@@ -60,6 +79,8 @@ rule all:
         rules.ate_attribution_table.output,
         rules.calibration_validity.output,
         rules.admission_funnel.output,
+        rules.robust_backends_table.output,
+        *([rules.helipr_fixed_table.output] if TRANSFER_STUDY else []),
 
 
 localrules:

@@ -109,6 +109,44 @@ simulation:
     ceiling_fixture_width_m: [0.15, 0.6]
     # How far a fixture hangs below the ceiling, range [min, max], metres.
     ceiling_fixture_drop_m: [0.05, 0.15]
+    # Books and objects that differ between sequences, drawn from each sequence's route seed (the world seed keeps
+    # the rest): real sequences of a library are recorded on different days, between which books are borrowed and
+    # reshelved and furniture is moved. All 0 (default): every sequence sees the same static world.
+    changes:
+      # Chance per book run (a series sharing height, depth and recess) that it is absent in a sequence.
+      p_run_removed: 0.0
+      # Chance per remaining book run that it is pushed in or pulled out in a sequence.
+      p_run_moved: 0.0
+      # Such a run moves by U(-this, +this) metres along the shelf depth, clipped to the shelf.
+      run_move_m: 0.05
+      # Chance per object (table, cart, box stack) that it stands elsewhere in a sequence (a new place off the
+      # drive lines, drawn like the original one).
+      p_object_moved: 0.0
+    # People and book carts beside the drive lanes: a box each, kept apart from the lane centre lines (the robot
+    # never drives through them), redrawn from the route seed every epoch_s seconds of a sequence, so they stand
+    # elsewhere when the robot passes again. Cast with the world at scan time. 0 people and 0 carts (default): none.
+    dynamic:
+      # People per epoch.
+      n_people: 0
+      # Person size along the lane [min, max] (shoulder width of someone browsing a shelf), metres.
+      person_length_m: [0.35, 0.5]
+      # Person size across the lane [min, max] (body depth), metres.
+      person_width_m: [0.2, 0.3]
+      # Person height [min, max], metres.
+      person_height_m: [1.5, 1.9]
+      # Book carts per epoch (two shelves on four legs).
+      n_carts: 0
+      # Cart length along the lane [min, max], metres.
+      cart_length_m: [0.7, 0.9]
+      # Cart width across the lane [min, max], metres.
+      cart_width_m: [0.35, 0.45]
+      # Cart height [min, max], metres.
+      cart_height_m: [0.9, 1.0]
+      # Gap between the lane centre line and the near side of a person or cart [min, max], metres (min: the
+      # clearance; it must exceed the route's largest lateral offset and corner cut).
+      lane_gap_m: [0.35, 0.9]
+      # People and carts are redrawn every this many seconds of a sequence.
+      epoch_s: 60.0
   # World seed for the training sequences (same family, different instance).
   training_world_seed: 1007
   # A spinning OS1-like LiDAR, cast against the world mesh with Open3D.
@@ -145,6 +183,12 @@ simulation:
     lateral_offset_sigma_m: 0.08
     # Correlation length (Gaussian kernel sigma) of that offset, metres of path.
     lateral_offset_correlation_m: 3.0
+    # Smooth random yaw of the sensor relative to the direction of travel (1 sigma), degrees (0: the sensor always
+    # faces along the path, default). A driven robot wobbles around the lane direction and turns differently on
+    # each pass, so revisits differ in heading as well as in lateral offset.
+    heading_jitter_sigma_deg: 0.0
+    # Correlation length (Gaussian kernel sigma) of that yaw, metres of path.
+    heading_jitter_correlation_m: 2.0
     # Chance to continue into an aisle rather than along a corridor at a junction.
     aisle_preference: 0.6
     # Chance per junction, while wandering, to head back to an earlier junction along the shortest lane path (makes revisits).
@@ -355,6 +399,7 @@ descriptors:
     params:
       # Checkpoint file, loaded strictly (released: pretrained_overlap_transformer.pth.tar, KITTI), or null = train on training_sequences (below).
       weights: null
+      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/overlap_transformer.pt
       # Range-image rows (released 64, KITTI HDL-64; = simulation.lidar.beams).
       height: 64
       # Range-image columns (released 900).
@@ -399,6 +444,7 @@ descriptors:
     params:
       # Checkpoint file, loaded strictly (released: the KITTI / MulRan .pth files), or null = train on training_sequences.
       weights: null
+      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/logg3d_net.pt
       # Voxel size, metres; features x, y, z and intensity (0: the embedded scans have none). Budget deviation: released 0.10 m (8-16k voxels per embedded scan) takes seconds per scan on 2 CPU cores, 0.5 m (~800 voxels) ~0.25 s.
       voxel_m: 0.5
       # Scans per forward pass in the extraction.
@@ -435,6 +481,7 @@ descriptors:
     params:
       # Checkpoint file, loaded strictly (released: weights/minkloc3dv2_{baseline,refined}.pth), or null = train on training_sequences.
       weights: null
+      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/minkloc3d_v2.pt
       # Points per submap, drawn from the cropped scan (released 4096).
       n_points: 4096
       # Quantisation step of the [-1, 1] submap coordinates (released 0.01).
@@ -471,6 +518,43 @@ descriptors:
         positives_per_query: 4
         # Sigmoid temperature of the smooth rank (released 0.01).
         tau: 0.01
+
+# Training of the shipped checkpoints <weights_dir>/<family>.pt + .json card (snakemake -j2 train_weights, or
+# python -m qcsa.descriptors.learned.train_weights <family>; not part of all, see weights/README.md): each learned
+# family on its own routes in library worlds other than the evaluation world, early stopping on held-out recall@1.
+weights_training:
+  # Folder of the checkpoints and cards (tracked; the resume checkpoints go under results/<dataset>/weights_training/).
+  weights_dir: weights
+  # Worlds: seed (never simulation.world.seed) and the simulation.world keys each replaces (other layouts).
+  worlds:
+    wa: {seed: 1007, world: {}}
+    wb: {seed: 2007, world: {n_rows: 10, bays_per_segment: [15, 9, 12]}}
+    wc: {seed: 3007, world: {n_rows: 14, bays_per_segment: [12, 15, 9]}}
+  # Routes: world, seed and length_m (metres), simulated like simulation.routes into
+  # results/<dataset>/weights_training/sequences/ (never lib01-05 or train01-03).
+  sequences:
+    wt01: {world: wa, seed: 401, length_m: 250.0}
+    wt02: {world: wa, seed: 402, length_m: 250.0}
+    wt03: {world: wb, seed: 403, length_m: 250.0}
+    wt04: {world: wb, seed: 404, length_m: 250.0}
+    wt05: {world: wc, seed: 405, length_m: 250.0}
+    wt06: {world: wc, seed: 406, length_m: 250.0}
+    wv01: {world: wa, seed: 451, length_m: 150.0}
+    wv02: {world: wb, seed: 452, length_m: 150.0}
+  # Held-out routes of the list above (never trained on): recall@1 of within-sequence top-1 retrieval, as the
+  # retrieval table computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), pooled over them.
+  validation: [wv01, wv02]
+  # Validation every this many optimiser steps (and at step 0, the untrained network).
+  eval_every: 100
+  # Stop after this many validations in a row without a new best recall@1; the checkpoint is the best one's.
+  patience: 10
+  # A resume checkpoint (model, optimiser, random states, step, curves) every this many steps.
+  checkpoint_every: 50
+  # Per family: keys replacing descriptors.<family>.params.training for this run (steps: the most steps).
+  training:
+    overlap_transformer: {steps: 20000}
+    logg3d_net: {steps: 20000}
+    minkloc3d_v2: {steps: 20000}
 
 # QCSA at the paper's main operating point (Sec. IV-B, implementation details).
 qcsa:
@@ -520,6 +604,10 @@ gate:
   max_correspondence_m: 1.0
   # Maximum G-ICP iterations.
   max_iterations: 30
+  # Folder of the registration cache kept across runs (not a declared output: --delete-all-output leaves it),
+  # relative to results/<dataset>/ unless absolute; null = no cache (every proposed pair registered each run).
+  # On a cluster it must be on a filesystem every node shares (docs/cluster.md).
+  cache_dir: gate_cache
 
 # SE(2) pose-graph optimisation (GTSAM).
 pgo:
@@ -529,6 +617,24 @@ pgo:
   loop_sigma: [0.10, 5.0]
   # Levenberg-Marquardt budget of nonlinear function evaluations.
   max_evaluations: 30
+
+# Beyond the paper: the same factors under robust back ends (qcsa.robust_backends; the pgo noise above).
+robust_backends:
+  # Factor policies studied.
+  policies: [qcsa, top1, seqslam]
+  # Back ends: gaussian (the paper's LM), huber / cauchy / dcs (GTSAM M-estimators on the loop factors),
+  # gnc_tls / gnc_gm (GTSAM GncOptimizer), pcm (pairwise-consistency maximum clique, then gaussian).
+  backends: [gaussian, huber, cauchy, dcs, gnc_tls, gnc_gm, pcm]
+  # Huber threshold k on the whitened loop residual norm (1.345: 95 % efficiency under Gaussian noise).
+  huber_k: 1.345
+  # Cauchy scale k on the whitened loop residual norm (2.3849: 95 % efficiency).
+  cauchy_k: 2.3849
+  # DCS Phi (Agarwal et al. 2013 recommend 1).
+  dcs_phi: 1.0
+  # Chi-square probability of the inlier bounds: GNC's inlier cost threshold and PCM's consistency test.
+  inlier_probability: 0.99
+  # GNC outer iterations at most (GTSAM's default).
+  gnc_max_iterations: 100
 
 # SeqSLAM baseline (Table IV).
 seqslam:
@@ -572,3 +678,129 @@ sweeps:
   delta: [0.20, 0.25, 0.30, 0.35, 0.40]
   # Horizon ranges [n_min, n_max].
   horizon: [[5, 7], [5, 9], [5, 11]]
+
+# Fixed-transfer validation (paper Sec. V-E, Table VI): a second world family, a long straight bridge (the
+# embedded analog of HeLiPR Bridge; qcsa.sim.bridge), driven by four sequences at different times. No key
+# here changes a verifier threshold: those come from the library calibration. `transfer: null` skips the study.
+transfer:
+  # The bridge (metres): x along the deck from 0 to length_m, y across it (centreline 0), road surface z = 0.
+  world:
+    # Seed of the static structure's random choices (missing lamps, signs, gantries, landmarks).
+    seed: 11
+    # Deck length; a whole number of spans.
+    length_m: 400.0
+    # Span between two piers (the repeated bay): deck slab, rails and barriers break at every span joint.
+    span_length_m: 25.0
+    # Expansion gap in the deck and barriers at every span joint.
+    expansion_gap_m: 0.1
+    # Deck slab thickness under the road surface.
+    deck_thickness_m: 2.0
+    # Height of the deck underside above the ground (pier columns span it).
+    clearance_m: 12.0
+    # Lanes of each carriageway (two carriageways, either side of the median).
+    lanes_per_direction: 2
+    # Width of one lane.
+    lane_width_m: 3.5
+    # Width of the median barrier on the centreline.
+    median_width_m: 0.8
+    # Height of the median barrier (below the sensor height, so the far carriageway stays in view).
+    median_height_m: 0.6
+    # Shoulder between the outer lane and the guard rail (parked vehicles stand there).
+    shoulder_width_m: 2.0
+    # Raised sidewalk between the guard rail and the railing.
+    sidewalk_width_m: 2.0
+    # Height of the sidewalk curb.
+    curb_height_m: 0.2
+    # Top of the guard-rail beam above the road.
+    guard_rail_height_m: 0.8
+    # Guard-rail post spacing from x = 0 (4 m does not divide the span: the posts repeat every 100 m).
+    guard_post_spacing_m: 4.0
+    # Railing height above the sidewalk (posts, a top rail and a mid rail).
+    railing_height_m: 1.1
+    # Railing post spacing from x = 0 (posts next to a pillar are left out).
+    railing_post_spacing_m: 2.5
+    # Parapet pillar at every pier and side: footprint [along x, across y].
+    pillar_size_m: [1.0, 0.6]
+    # Parapet pillar height above the road.
+    pillar_height_m: 2.2
+    # Side of the square pier columns under the deck.
+    pier_column_m: 2.0
+    # Median lamp posts per span, evenly spaced (arms over both carriageways).
+    lamps_per_span: 1
+    # Lamp post height above the road.
+    lamp_height_m: 9.0
+    # Length of each lamp arm out from the median.
+    lamp_arm_m: 2.5
+    # Chance a lamp post is missing (breaks the span-to-span repetition).
+    p_lamp_missing: 0.1
+    # Signs on poles on the sidewalks at random x.
+    n_signs: 8
+    # Height range [min, max] of a sign plate's lower edge above the road.
+    sign_height_m: [2.0, 3.0]
+    # Width range [min, max] of a sign plate (its height is 0.6 x the width).
+    sign_width_m: [0.6, 1.6]
+    # Overhead sign gantries across the road at random x (unique landmarks).
+    n_gantries: 2
+    # Gantry beam top above the road; the sign boards hang from 0.7 x this height up to the beam.
+    gantry_height_m: 7.0
+    # Unique boxes against the railing (emergency phones, huts, billboards).
+    n_landmarks: 4
+    # Length range [min, max] of a landmark along x.
+    landmark_length_m: [1.0, 4.0]
+    # Height range [min, max] of a landmark above the sidewalk.
+    landmark_height_m: [1.5, 4.0]
+  # How the sequences drive and the traffic they meet (shared by every route).
+  drive:
+    # Spacing of the dense reference trajectory (frame_id indexes it).
+    sample_spacing_m: 0.05
+    # Smooth lateral wander around the lane offset (1 sigma).
+    lateral_wander_sigma_m: 0.15
+    # Correlation length (Gaussian kernel sigma) of the wander, metres of path.
+    lateral_wander_correlation_m: 20.0
+    # Correlation length (Gaussian kernel sigma) of the speed profile, metres of path.
+    speed_correlation_m: 40.0
+    # Nominal car size [length, width, height].
+    car_size_m: [4.5, 1.8, 1.5]
+    # Nominal truck size [length, width, height].
+    truck_size_m: [11.0, 2.5, 3.6]
+    # Share of trucks among the vehicles.
+    truck_fraction: 0.2
+    # Each vehicle side is its nominal size times 1 + U(-this, this).
+    vehicle_size_jitter: 0.15
+    # Least gap between two vehicles in the same lane.
+    vehicle_gap_m: 3.0
+  # One sequence per entry, all on the +x carriageway (y < 0) driving +x: seed (traffic, wander, speed, odometry,
+  # scan noise), lane_offset_m (lane centres -2.15 and -5.65), start_m (x of the first keyframe), length_m (path),
+  # speed_mps and speed_variation (speed within speed_mps * (1 +- this)), vehicles (moving traffic in the other
+  # lanes, a static snapshot) and parked_vehicles (on the shoulders). Keyframes every anchors.trajectory_spacing_m.
+  routes:
+    bridge01: {seed: 301, lane_offset_m: -2.15, start_m: 10.0, length_m: 360.0, speed_mps: 12.0, speed_variation: 0.2,
+               vehicles: 12, parked_vehicles: 1}
+    bridge02: {seed: 302, lane_offset_m: -2.6, start_m: 25.0, length_m: 350.0, speed_mps: 9.0, speed_variation: 0.3,
+               vehicles: 25, parked_vehicles: 2}
+    bridge03: {seed: 303, lane_offset_m: -5.65, start_m: 15.0, length_m: 370.0, speed_mps: 14.0, speed_variation: 0.15,
+               vehicles: 6, parked_vehicles: 0}
+    bridge04: {seed: 304, lane_offset_m: -5.2, start_m: 40.0, length_m: 340.0, speed_mps: 11.0, speed_variation: 0.25,
+               vehicles: 18, parked_vehicles: 3}
+  # The four evaluations [query, database]: each sequence is the query once and the database once (cyclic), two
+  # within a lane (01 vs 02, 03 vs 04: 0.45 m apart) and two across lanes (02 vs 03, 04 vs 01: about 3 m apart).
+  pairs: [[bridge01, bridge02], [bridge02, bridge03], [bridge03, bridge04], [bridge04, bridge01]]
+  # The HeLiPR protocol (paper Sec. IV-B), on the reference trajectories.
+  anchors:
+    # Dense trajectory spacing = keyframe spacing of the transfer sequences, metres of path.
+    trajectory_spacing_m: 1.0
+    # Query anchors every this many metres of path along the query sequence, from its first keyframe.
+    query_spacing_m: 10.0
+    # Database anchors every this many metres of path along the database sequence, from its first keyframe.
+    database_spacing_m: 5.0
+    # An anchor pair is positive when the anchors' planar reference distance is below this, metres.
+    positive_max_m: 7.5
+    # An anchor pair is a hard negative (for HN-acc) when that distance exceeds this, metres.
+    hard_negative_min_m: 20.0
+  # The evaluation (qcsa.transfer_evaluation). No threshold here: LLR maps and a_delta are the library's fit on all
+  # evaluation sequences, delta/horizon/directions/representatives qcsa's, the SPRT llr_tests', the gate gate's.
+  evaluation:
+    # How QCSA's segments step from a query anchor and its retrieved database anchor (the paper leaves it open):
+    # keyframes (one dense 1.0 m keyframe per pair on both sides, as the library's keyframe segments) or anchors
+    # (one query anchor per pair, the database side the same distance).
+    segment_steps: keyframes

@@ -95,3 +95,6 @@ descriptors:
       max_height_m: 11.8
       # Sensor height above the road, metres (assumed).
       height_offset_m: 1.8
+
+# No fixed-transfer study (Table VI) here: it carries thresholds fitted on the library to the bridge world.
+transfer: null

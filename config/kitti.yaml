@@ -93,3 +93,6 @@ descriptors:
       max_height_m: 11.73
       # Sensor height above the road, metres.
       height_offset_m: 1.73
+
+# No fixed-transfer study (Table VI) here: it carries thresholds fitted on the library to the bridge world.
+transfer: null

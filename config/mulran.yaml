@@ -96,3 +96,6 @@ descriptors:
       max_height_m: 20.8
       # Sensor height above the road, metres (assumed).
       height_offset_m: 1.8
+
+# No fixed-transfer study (Table VI) here: it carries thresholds fitted on the library to the bridge world.
+transfer: null

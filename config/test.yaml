@@ -31,3 +31,11 @@ descriptors:
 sweeps:
   delta: [0.25, 0.3]
   horizon: [[5, 7], [5, 11]]
+# A 100 m bridge of five 20 m spans; the four sequences (the default names: mappings merge) drive 70-85 m.
+transfer:
+  world: {length_m: 100.0, span_length_m: 20.0, n_signs: 2, n_gantries: 1, n_landmarks: 1}
+  routes:
+    bridge01: {start_m: 5.0, length_m: 80.0, vehicles: 3, parked_vehicles: 0}
+    bridge02: {start_m: 10.0, length_m: 75.0, vehicles: 4, parked_vehicles: 1}
+    bridge03: {start_m: 5.0, length_m: 85.0, vehicles: 2, parked_vehicles: 0}
+    bridge04: {start_m: 15.0, length_m: 70.0, vehicles: 3, parked_vehicles: 1}

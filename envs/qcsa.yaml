@@ -29,3 +29,4 @@ dependencies:
       - evo==1.38.1
       - ruff==0.17.7
       - snakefmt==2.1.0
+      - snakemake-executor-plugin-cluster-generic==1.0.9

@@ -3,7 +3,8 @@ import itertools
 import numpy as np
 import pytest
 
-from qcsa.descriptors.ndt_map_code import NdtMapCode, _dominant_shape
+from qcsa.descriptors.ndt_map_code import NdtMapCode, _dominant_shape, voxel_groups
+from tests.descriptor_reference import reference_descriptors, reference_scan
 from tests.synthetic_scans import default_params, rotated
 
 DEFAULTS = default_params("ndt_map_code")
@@ -103,6 +104,24 @@ def test_batched_distances_equal_the_pairwise_function():
         expected, expected_yaw = ndt.pair_distance(descriptors[i], descriptors[::-1][j])
         assert distance[i, j] == pytest.approx(expected, abs=1e-5)
         assert yaw[i, j] == pytest.approx(expected_yaw, abs=1e-9)
+
+
+def test_descriptors_equal_the_reference_implementation():
+    # tests/data/descriptor_reference.npz: descriptors of the implementation before the vectorised rewrite.
+    expected = reference_descriptors()["ndt"]
+    descriptors = np.stack([make().compute(p) for p in (reference_scan(), blobs(0), blobs(1))])
+    np.testing.assert_allclose(descriptors, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+
+
+def testvoxel_groups_follow_pcl_leaf_order():
+    # Brute force: np.unique over (z, y, x) voxel index rows sorts the voxels lexicographically, as PCL's leaf index.
+    xyz = np.random.default_rng(2).uniform(-7.0, 7.0, (3000, 3)) * [1.0, 1.0, 0.3]
+    inverse, counts = voxel_groups(xyz, 1.5)
+    rows, expected_inverse, expected_counts = np.unique(
+        np.floor(xyz / 1.5).astype(np.int64)[:, ::-1], axis=0, return_inverse=True, return_counts=True
+    )
+    np.testing.assert_array_equal(inverse, expected_inverse.ravel())
+    np.testing.assert_array_equal(counts, expected_counts)
 
 
 def test_bad_parameters_are_refused():

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from qcsa.descriptors.ring_pp import RingPP, point_features
+from qcsa.descriptors.ring_pp import RingPP, _eigen_ratio_2d, _symmetric_eigenvalues, point_features
+from tests.descriptor_reference import reference_descriptors, reference_scan
 from tests.synthetic_scans import default_params, pillars, rotated
 
 DEFAULTS = default_params("ring_pp")
@@ -64,6 +65,43 @@ def test_batched_distances_equal_the_pairwise_function(bev):
         expected, expected_yaw = ring.pair_distance(descriptors[i], descriptors[::-1][j])
         assert distance[i, j] == pytest.approx(expected, abs=1e-5)
         assert yaw[i, j] == pytest.approx(expected_yaw, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("key", "changes", "scans"),
+    [
+        ("ring_features", {}, ["real", 0, 1]),
+        ("ring_occupancy", {"bev": "occupancy"}, ["real", 0, 1]),
+        ("ring_no_voxel", {"voxel_m": 0.0}, [0, 1]),
+    ],
+)
+def test_descriptors_equal_the_reference_implementation(key, changes, scans):
+    # tests/data/descriptor_reference.npz: descriptors of the implementation before the vectorised
+    # rewrite (LAPACK eigenvalues, dense BEV, full Radon operator) at 40 cells and 20 angles.
+    ring = make(cells=40, angles=20, **changes)
+    points = [reference_scan() if scan == "real" else ring_pillars(scan) for scan in scans]
+    expected = reference_descriptors()[key]
+    descriptors = np.stack([ring.compute(p) for p in points])
+    np.testing.assert_allclose(descriptors, expected, rtol=1e-5, atol=1e-6 * np.abs(expected).max())
+
+
+def test_closed_form_eigenvalues_match_lapack():
+    rng = np.random.default_rng(3)
+    factors = rng.normal(size=(500, 3, 3)) * rng.uniform(1e-4, 1.0, (500, 1, 3))
+    matrices = factors @ factors.transpose(0, 2, 1)
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    # Degenerate spectra: a plane (0 smallest), a line (two zeros), a sphere (all equal), zero.
+    degenerate = [rotation @ np.diag(d) @ rotation.T for d in ([2.0, 1.0, 0.0], [3.0, 0.0, 0.0], [1.0, 1.0, 1.0])]
+    matrices = np.concatenate([matrices, degenerate, np.zeros((1, 3, 3))])
+    expected = np.linalg.eigvalsh(matrices)[:, ::-1]
+    scale = np.abs(expected).max(axis=1, keepdims=True)
+    assert np.all(np.abs(_symmetric_eigenvalues(matrices) - expected) <= 1e-7 * scale + 1e-300)
+
+
+def test_eigen_ratio_2d_hand_cases():
+    # diag(4, 1) -> 1/4; [[2, 1], [1, 2]] has eigenvalues 3 and 1 -> 1/3; a line -> 0; zero -> 0.
+    xx, xy, yy = np.array([4.0, 2.0, 1.0, 0.0]), np.array([0.0, 1.0, 1.0, 0.0]), np.array([1.0, 2.0, 1.0, 0.0])
+    np.testing.assert_allclose(_eigen_ratio_2d(xx, xy, yy), [0.25, 1 / 3, 0.0, 0.0], atol=1e-15)
 
 
 def test_bad_parameters_are_refused():

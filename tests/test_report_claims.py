@@ -13,6 +13,7 @@ from qcsa.report.claims import (
     claim_rows,
     claims_caption,
     claims_latex,
+    robust_backend_findings,
     write_claims,
 )
 
@@ -84,7 +85,7 @@ def paper_tables() -> dict[str, pd.DataFrame]:
             ("qcsa", 1037, 108, 0.896, 63.5, 0.029),
         ],
         columns=["policy", "acc", "fp", "P", "FA_1k", "hn_acc"],
-    )
+    ).assign(descriptor="Aggregate")
     runtime = pd.DataFrame(
         [("Aggregate", "top1", 1.0, 224.2), ("Aggregate", "qcsa", 0.723, 164.6)],
         columns=["descriptor", "policy", "gicp_q", "verifier_ms_q"],
@@ -124,7 +125,7 @@ def test_every_claim_holds_on_the_paper_numbers_and_reproduces_its_paper_text():
 
 
 def test_every_paper_table_has_claims_and_a_source():
-    assert {c.table for c in CLAIMS + FINDINGS} == set(TABLE_SOURCES)
+    assert {c.table for c in CLAIMS + FINDINGS + robust_backend_findings()} == set(TABLE_SOURCES)
 
 
 def validity_frame(pooled: list[tuple[float, float, float, float]], folds: list[tuple[float, float, float]]):

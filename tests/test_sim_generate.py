@@ -1,8 +1,10 @@
+import hashlib
+
 import numpy as np
 
 from qcsa.config import KeyframeConfig
 from qcsa.io.sequence import load_sequence, planar_poses
-from qcsa.sim.generate import keyframe_poses, simulate_sequence, world_for
+from qcsa.sim.generate import epoch_boxes, keyframe_poses, sequence_world, simulate_sequence, world_for
 from tests.test_sim_world import tiny_simulation
 
 KEYFRAMES = KeyframeConfig(min_translation_m=0.5, min_rotation_deg=20.0)
@@ -57,3 +59,45 @@ def test_kiss_icp_odometry_option_writes_a_sequence(tmp_path):
     odometry, reference = planar_poses(table, "odo"), planar_poses(table, "ref")
     np.testing.assert_allclose(odometry[0], reference[0], atol=1e-9)
     assert np.linalg.norm(odometry[:, :2] - reference[:, :2], axis=1).max() < 2.0
+
+
+# sha256 (first 16 hex digits) of sequence "a" of tiny_simulation(): its ranges.npy, recorded before the
+# realism knobs (changes, dynamic, heading jitter) were added; with every knob off the files must not change.
+TINY_RANGES_SHA256 = "fd46b1cb3a25e095"
+
+
+def _realistic(sim):
+    world = sim.world.model_copy(update={
+        "changes": sim.world.changes.model_copy(
+            update={"p_run_removed": 0.1, "p_run_moved": 0.2, "p_object_moved": 0.5}
+        ),
+        "dynamic": sim.world.dynamic.model_copy(update={"n_people": 10, "n_carts": 2, "epoch_s": 15.0}),
+    })
+    route = sim.route.model_copy(update={"heading_jitter_sigma_deg": 3.0})
+    return sim.model_copy(update={"world": world, "route": route})
+
+
+def test_knobs_off_reproduce_the_recorded_scans_and_on_change_them(tmp_path):
+    sim = tiny_simulation()
+    simulate_sequence(sim, KEYFRAMES, "a", sim.world.seed, tmp_path / "off", progress=False)
+    ranges, table = _files(tmp_path / "off")
+    assert hashlib.sha256(ranges).hexdigest()[:16] == TINY_RANGES_SHA256
+    simulate_sequence(_realistic(sim), KEYFRAMES, "a", sim.world.seed, tmp_path / "on", progress=False)
+    realistic_ranges, _ = _files(tmp_path / "on")
+    assert realistic_ranges != ranges
+    off, on = load_sequence(tmp_path / "off").keyframes, load_sequence(tmp_path / "on").keyframes
+    assert not np.allclose(off["ref_qz"].to_numpy()[:10], on["ref_qz"].to_numpy()[:10])  # heading jitter
+
+
+def test_changes_and_people_follow_the_route_seed_not_the_world_seed():
+    sim = _realistic(tiny_simulation())
+    world = world_for(sim, sim.world.seed)
+    a, again, b = (sequence_world(sim, world, name) for name in ("a", "a", "b"))
+    np.testing.assert_array_equal(a.boxes, again.boxes)
+    assert a.boxes.shape != b.boxes.shape or not np.array_equal(a.boxes, b.boxes)
+    np.testing.assert_array_equal(epoch_boxes(sim, a, "a", 0), epoch_boxes(sim, a, "a", 0))
+    assert not np.array_equal(epoch_boxes(sim, a, "a", 0), epoch_boxes(sim, b, "b", 0))
+    assert not np.array_equal(epoch_boxes(sim, a, "a", 0), epoch_boxes(sim, a, "a", 1))  # people move between epochs
+    # The static world (shelving) is the world seed's in every sequence.
+    shelving = world.category < 3  # upright, board, back panel
+    np.testing.assert_array_equal(a.boxes[a.category < 3], world.boxes[shelving])

@@ -1,7 +1,7 @@
 import numpy as np
 
 from qcsa.io.scans import RangeImageWriter, beam_directions, open_scans, points_from_range_image
-from qcsa.sim.lidar import RaycastLidar, beam_tables
+from qcsa.sim.lidar import RaycastLidar, beam_tables, mesh_scene
 from qcsa.sim.world import box_mesh
 from tests.test_sim_world import tiny_simulation
 
@@ -90,3 +90,18 @@ def test_noise_dropout_and_range_gate():
     assert abs((~valid[in_gate]).mean() - 0.1) < 0.02
     error = first[valid & in_gate] - exact[valid & in_gate]
     assert abs(error.std() - 0.02) < 0.002 and abs(error.mean()) < 0.002
+
+
+def test_a_dynamic_scene_only_shortens_ranges_where_it_stands():
+    lidar = _room_lidar()
+    pose = np.array([2.0, 2.5, 0.0])
+    person = np.array([[3.0, 2.3, 0.0, 3.3, 2.7, 1.8]])  # 1 m ahead of the sensor
+    static = lidar.scan(pose, np.random.default_rng(0))
+    np.testing.assert_array_equal(lidar.scan(pose, np.random.default_rng(0), None), static)
+    with_person = lidar.scan(pose, np.random.default_rng(0), mesh_scene(*box_mesh(person)))
+    assert (with_person <= static + 1e-6).all()
+    shorter = with_person < static - 1e-3
+    assert shorter.any()
+    # The shortened returns lie on the person's front face (x = 3.0), 1 m ahead.
+    points = points_from_range_image(np.where(shorter, with_person, 0.0), lidar.elevation, lidar.azimuth)
+    np.testing.assert_allclose(points[:, 0], 1.0, atol=1e-3)

@@ -113,3 +113,14 @@ def test_block_laps_make_same_direction_revisits():
 def test_lap_length_range_must_be_ordered():
     with pytest.raises(ValueError, match="loop_length_m"):
         SIM.route.model_validate({**SIM.route.model_dump(), "loop_length_m": [60.0, 35.0]})
+
+
+def test_heading_jitter_turns_the_sensor_but_not_the_path():
+    plain = _route(4, 60.0)
+    jittered = _route(4, 60.0, heading_jitter_sigma_deg=4.0, heading_jitter_correlation_m=2.0)
+    np.testing.assert_array_equal(jittered.poses[:, :2], plain.poses[:, :2])
+    np.testing.assert_array_equal(jittered.stamps, plain.stamps)
+    jitter = np.rad2deg(wrap_angle(jittered.poses[:, 2] - plain.poses[:, 2]))
+    np.testing.assert_allclose(jitter.std(), 4.0, rtol=1e-6)
+    # Smooth along the path: over one sample (2 cm) the yaw changes by a small fraction of sigma.
+    assert np.abs(np.diff(jitter)).max() < 0.1 * 4.0

@@ -3,7 +3,7 @@ import pytest
 import yaml
 
 from qcsa.config import SimulationConfig
-from qcsa.sim.world import CATEGORIES, box_mesh, build_library_world
+from qcsa.sim.world import CATEGORIES, box_mesh, build_library_world, changed_world, dynamic_boxes
 from tests.conftest import ROOT
 
 
@@ -211,3 +211,88 @@ def test_fixtures_hanging_into_the_shelving_are_rejected():
     cfg = tiny_simulation().world
     with pytest.raises(ValueError, match="ceiling_fixture_drop_m"):
         cfg.model_validate({**cfg.model_dump(), "ceiling_fixture_drop_m": [0.1, 0.5]})
+
+
+def _lane_boxes(world):
+    lanes = world.graph.segments()
+    return np.column_stack(
+        [np.minimum(lanes[:, 0], lanes[:, 2]), np.minimum(lanes[:, 1], lanes[:, 3]),
+         np.maximum(lanes[:, 0], lanes[:, 2]), np.maximum(lanes[:, 1], lanes[:, 3])]
+    )
+
+
+def _changes(cfg, **changes):
+    return cfg.model_copy(update={"changes": cfg.changes.model_copy(update=changes)})
+
+
+def test_no_changes_keep_the_world_and_removing_every_run_removes_every_book():
+    cfg = tiny_simulation().world
+    world = build_library_world(cfg)
+    assert changed_world(world, cfg, np.random.default_rng(0)) is world
+    empty = changed_world(world, _changes(cfg, p_run_removed=1.0), np.random.default_rng(0))
+    assert _count(empty, "book") == 0
+    others = world.category != CATEGORIES.index("book")
+    np.testing.assert_array_equal(empty.boxes, world.boxes[others])
+
+
+def test_moved_runs_shift_together_in_depth_inside_the_shelf():
+    cfg = tiny_simulation().world
+    world = build_library_world(cfg)
+    moved = changed_world(world, _changes(cfg, p_run_moved=1.0, run_move_m=0.05), np.random.default_rng(3))
+    book = world.category == CATEGORIES.index("book")
+    before, after = world.boxes[book], moved.boxes[book]
+    np.testing.assert_array_equal(after[:, [0, 2, 3, 5]], before[:, [0, 2, 3, 5]])  # only y changes
+    step = after[:, 1] - before[:, 1]
+    np.testing.assert_allclose(after[:, 4] - before[:, 4], step, atol=1e-12)
+    assert 0 < np.abs(step).max() <= 0.05 + 1e-12
+    for run in np.unique(world.group[book]):  # one step per run
+        run_step = step[world.group[book] == run]
+        np.testing.assert_allclose(run_step - run_step[0], 0.0, atol=1e-12)
+    # Every book stays inside its shelf side: between the aisle-facing front and the back panel.
+    row_depth = 2 * cfg.shelf_depth_m + cfg.back_panel_m
+    offset = np.mod(after[:, [1, 4]] - cfg.perimeter_m, row_depth + cfg.aisle_width_m)
+    lower = before[:, 1] - cfg.perimeter_m - np.floor((before[:, 1] - cfg.perimeter_m) / (
+        row_depth + cfg.aisle_width_m)) * (row_depth + cfg.aisle_width_m) < cfg.shelf_depth_m
+    assert (offset[lower, 0] >= -1e-9).all() and (offset[lower, 1] <= cfg.shelf_depth_m + 1e-9).all()
+    upper = ~lower
+    assert (offset[upper, 0] >= row_depth - cfg.shelf_depth_m - 1e-9).all()
+    assert (offset[upper, 1] <= row_depth + 1e-9).all()
+
+
+def test_moved_objects_move_rigidly_and_keep_clear_of_the_lanes():
+    cfg = tiny_simulation(world={"n_objects": 6}).world
+    world = build_library_world(cfg)
+    moved = changed_world(world, _changes(cfg, p_object_moved=1.0), np.random.default_rng(5))
+    is_object = world.category == CATEGORIES.index("object")
+    before, after, owner = world.boxes[is_object], moved.boxes[is_object], world.group[is_object]
+    np.testing.assert_array_equal(moved.boxes[~is_object], world.boxes[~is_object])
+    offsets = after - before
+    for i in np.unique(owner):
+        rigid = offsets[owner == i]
+        np.testing.assert_allclose(rigid - rigid[0], 0.0, atol=1e-9)  # every box of the object by one offset
+        np.testing.assert_allclose(rigid[0, [2, 5]], 0.0)
+    assert (np.abs(offsets[:, :2]) > 1e-6).any(axis=1).all()
+    footprints, category = moved.footprints()
+    assert _rect_gap(footprints[is_object], _lane_boxes(world)).min() >= cfg.drive_clearance_m - 1e-9
+    shelving = np.isin(category, ["upright", "back_panel", "board", "book"])
+    assert _rect_gap(footprints[is_object], footprints[shelving]).min() > 0
+
+
+def test_people_and_carts_stand_beside_the_lanes_clear_of_them():
+    base = tiny_simulation().world
+    cfg = base.model_copy(update={"dynamic": base.dynamic.model_copy(update={"n_people": 12, "n_carts": 3})})
+    world = build_library_world(cfg)
+    boxes = dynamic_boxes(world, cfg, np.random.default_rng(0))
+    assert len(boxes) == 12 + 3 * 6  # a person is one box, a cart four legs and two shelves
+    np.testing.assert_array_equal(boxes, dynamic_boxes(world, cfg, np.random.default_rng(0)))
+    assert not np.array_equal(boxes, dynamic_boxes(world, cfg, np.random.default_rng(1)))
+    gap = _rect_gap(boxes[:, [0, 1, 3, 4]], _lane_boxes(world)).min(axis=1)
+    low, high = cfg.dynamic.lane_gap_m
+    assert (gap >= low - 1e-9).all()
+    assert (gap[:12] <= high + 1e-9).all()  # a person's near side (a cart's far legs lie farther out)
+    people = boxes[:12]
+    assert ((people[:, 5] >= cfg.dynamic.person_height_m[0]) & (people[:, 5] <= cfg.dynamic.person_height_m[1])).all()
+    footprints, category = world.footprints()
+    fixed = np.isin(category, ["upright", "back_panel", "object", "landmark", "wall_feature"])
+    assert _rect_gap(boxes[:, [0, 1, 3, 4]], footprints[fixed]).min() > 0
+    assert len(dynamic_boxes(world, base, np.random.default_rng(0))) == 0  # default: none

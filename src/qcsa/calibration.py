@@ -23,6 +23,10 @@ map invalid, and an invalid map gives no evidence at all (every boundary is
 below ``min_bandwidth_fraction`` of the pooled score span (zero variance
 included) is fitted with that bandwidth instead, with a warning. Outside its
 grid the map takes the value at the nearest grid end.
+
+:func:`calibrate_all` fits the same file on every evaluation sequence
+(``calibration/{descriptor}/h{n_min}-{n_max}/all.npz``, ``test_seq`` "all"):
+the library calibration the fixed-transfer evaluation carries over.
 """
 
 from __future__ import annotations
@@ -406,3 +410,17 @@ def calibrate_fold(
         pair_statistics=np.sort(np.concatenate(statistics)),
         warnings=tuple(warnings),
     )
+
+
+#: ``test_seq`` of the calibration fitted on every evaluation sequence (no sequence held out).
+ALL_SEQUENCES = "all"
+
+
+def calibrate_all(
+    calibration: list[CalibrationSequence],
+    samples: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    **fit,
+) -> FoldCalibration:
+    """:func:`calibrate_fold` on every sequence of ``calibration`` (``test_seq`` :data:`ALL_SEQUENCES`);
+    ``fit`` are its keyword arguments (horizon, clip, grid and KDE settings)."""
+    return calibrate_fold(ALL_SEQUENCES, calibration, samples, **fit)

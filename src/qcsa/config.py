@@ -157,6 +157,39 @@ SourceConfig = Annotated[
 ]
 
 
+class PassChangesConfig(Section):
+    """Books and objects that differ between sequences (drawn from the route seed; all 0 = a static world)."""
+
+    p_run_removed: Probability
+    p_run_moved: Probability
+    run_move_m: NonNegativeFloat
+    p_object_moved: Probability
+
+
+class DynamicObjectsConfig(Section):
+    """People and carts beside the drive lanes, redrawn every ``epoch_s`` of a sequence (0 people, 0 carts = none)."""
+
+    n_people: NonNegativeInt
+    person_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    person_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    person_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    n_carts: NonNegativeInt
+    cart_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    cart_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    cart_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    lane_gap_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    epoch_s: PositiveFloat
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "DynamicObjectsConfig":
+        for name in ("person_length_m", "person_width_m", "person_height_m", "cart_length_m", "cart_width_m",
+                     "cart_height_m", "lane_gap_m"):
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name} must be [low, high] with low <= high")
+        return self
+
+
 class WorldConfig(Section):
     seed: int
     n_rows: Annotated[int, Field(ge=2)]
@@ -200,6 +233,8 @@ class WorldConfig(Section):
     ceiling_fixture_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     ceiling_fixture_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     ceiling_fixture_drop_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    changes: PassChangesConfig
+    dynamic: DynamicObjectsConfig
 
     @model_validator(mode="after")
     def _geometry(self) -> "WorldConfig":
@@ -222,8 +257,12 @@ class WorldConfig(Section):
             raise ValueError(
                 "ceiling_fixture_drop_m[1] must leave the tallest unit plus top item below the fixtures (ceiling_m)"
             )
-        if max(self.landmark_height_m[1], self.object_height_m[1], self.wall_feature_height_m[1]) >= self.ceiling_m:
-            raise ValueError("landmark, object and wall-feature heights must stay below ceiling_m")
+        tallest_item = max(
+            self.landmark_height_m[1], self.object_height_m[1], self.wall_feature_height_m[1],
+            self.dynamic.person_height_m[1], self.dynamic.cart_height_m[1],
+        )
+        if tallest_item >= self.ceiling_m:
+            raise ValueError("landmark, object, wall-feature, person and cart heights must stay below ceiling_m")
         if self.book_depth_m[0] + self.book_setback_m > self.shelf_depth_m:
             raise ValueError("book_depth_m[0] + book_setback_m must fit in shelf_depth_m")
         if self.book_width_m[1] > self.bay_width_m - self.member_thickness_m:
@@ -266,6 +305,8 @@ class RouteConfig(Section):
     corner_smoothing_m: PositiveFloat
     lateral_offset_sigma_m: NonNegativeFloat
     lateral_offset_correlation_m: PositiveFloat
+    heading_jitter_sigma_deg: NonNegativeFloat
+    heading_jitter_correlation_m: PositiveFloat
     aisle_preference: Probability
     revisit_preference: Probability
     loop_preference: Probability
@@ -417,12 +458,37 @@ class GateConfig(Section):
     voxel_m: PositiveFloat
     max_correspondence_m: PositiveFloat
     max_iterations: PositiveInt
+    # Folder of the gate job's registration cache (relative to results/<dataset>/ unless absolute); None = no cache.
+    cache_dir: str | None = "gate_cache"
 
 
 class PgoConfig(Section):
     odometry_sigma: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     loop_sigma: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
     max_evaluations: PositiveInt
+
+
+#: Back ends of the robust-back-end study (qcsa.robust_backends), selectable by name.
+RobustBackendName = Literal["gaussian", "huber", "cauchy", "dcs", "gnc_tls", "gnc_gm", "pcm"]
+
+
+class RobustBackendsConfig(Section):
+    """The robust-back-end study: policies, back ends and their parameters (see qcsa.robust_backends)."""
+
+    policies: Annotated[list[Name], Field(min_length=1)]
+    backends: Annotated[list[RobustBackendName], Field(min_length=1)]
+    huber_k: PositiveFloat
+    cauchy_k: PositiveFloat
+    dcs_phi: PositiveFloat
+    inlier_probability: Annotated[float, Field(gt=0, lt=1)]
+    gnc_max_iterations: PositiveInt
+
+    @field_validator("policies", "backends")
+    @classmethod
+    def _unique(cls, names: list[str]) -> list[str]:
+        if len(set(names)) != len(names):
+            raise ValueError("names must be unique")
+        return names
 
 
 class SeqSlamConfig(Section):
@@ -461,6 +527,214 @@ class SweepsConfig(Section):
     horizon: list[Horizon]
 
 
+# --------------------------------------------------------------------------- fixed transfer (Table VI)
+
+
+def _ordered_range(name: str, value: list[float]) -> None:
+    if value[0] > value[1]:
+        raise ValueError(f"{name} must be [low, high] with low <= high")
+
+
+class BridgeWorldConfig(Section):
+    """The bridge world of :mod:`qcsa.sim.bridge` (metres)."""
+
+    seed: int
+    length_m: PositiveFloat
+    span_length_m: PositiveFloat
+    expansion_gap_m: PositiveFloat
+    deck_thickness_m: PositiveFloat
+    clearance_m: PositiveFloat
+    lanes_per_direction: PositiveInt
+    lane_width_m: PositiveFloat
+    median_width_m: PositiveFloat
+    median_height_m: PositiveFloat
+    shoulder_width_m: PositiveFloat
+    sidewalk_width_m: PositiveFloat
+    curb_height_m: PositiveFloat
+    guard_rail_height_m: PositiveFloat
+    guard_post_spacing_m: PositiveFloat
+    railing_height_m: PositiveFloat
+    railing_post_spacing_m: PositiveFloat
+    pillar_size_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    pillar_height_m: PositiveFloat
+    pier_column_m: PositiveFloat
+    lamps_per_span: NonNegativeInt
+    lamp_height_m: PositiveFloat
+    lamp_arm_m: PositiveFloat
+    p_lamp_missing: Probability
+    n_signs: NonNegativeInt
+    sign_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    sign_width_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    n_gantries: NonNegativeInt
+    gantry_height_m: PositiveFloat
+    n_landmarks: NonNegativeInt
+    landmark_length_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+    landmark_height_m: Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
+
+    @model_validator(mode="after")
+    def _geometry(self) -> "BridgeWorldConfig":
+        for name in ("sign_height_m", "sign_width_m", "landmark_length_m", "landmark_height_m"):
+            _ordered_range(name, getattr(self, name))
+        spans = self.length_m / self.span_length_m
+        if abs(spans - round(spans)) > 1e-6 or round(spans) < 2:
+            raise ValueError("length_m must be a whole number (>= 2) of span_length_m")
+        if max(self.expansion_gap_m, self.pillar_size_m[0], self.railing_post_spacing_m, self.guard_post_spacing_m) \
+                >= self.span_length_m:
+            raise ValueError("expansion_gap_m, pillar_size_m[0] and the post spacings must be below span_length_m")
+        if self.pillar_size_m[1] >= self.sidewalk_width_m:
+            raise ValueError("pillar_size_m[1] must be below sidewalk_width_m (pillars stand at the railing)")
+        return self
+
+    @property
+    def carriageway_m(self) -> tuple[float, float]:
+        """|y| range of the lanes of one direction: from the median edge to the shoulder, metres."""
+        inner = self.median_width_m / 2
+        return inner, inner + self.lanes_per_direction * self.lane_width_m
+
+
+class BridgeDriveConfig(Section):
+    """How the transfer routes are driven and what traffic they meet (shared by every route)."""
+
+    sample_spacing_m: PositiveFloat
+    lateral_wander_sigma_m: NonNegativeFloat
+    lateral_wander_correlation_m: PositiveFloat
+    speed_correlation_m: PositiveFloat
+    car_size_m: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
+    truck_size_m: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
+    truck_fraction: Probability
+    vehicle_size_jitter: Annotated[float, Field(ge=0, lt=1)]
+    vehicle_gap_m: PositiveFloat
+
+
+class TransferRouteSpec(Section):
+    """One transfer sequence: its seed (route, traffic, odometry, scans), lane, start, length and speed."""
+
+    seed: int
+    lane_offset_m: float
+    start_m: NonNegativeFloat
+    length_m: PositiveFloat
+    speed_mps: PositiveFloat
+    speed_variation: Annotated[float, Field(ge=0, lt=1)]
+    vehicles: NonNegativeInt
+    parked_vehicles: NonNegativeInt
+
+
+class AnchorConfig(Section):
+    """The HeLiPR protocol of paper Sec. IV-B: trajectory and anchor spacings and the pair distance thresholds."""
+
+    trajectory_spacing_m: PositiveFloat
+    query_spacing_m: PositiveFloat
+    database_spacing_m: PositiveFloat
+    positive_max_m: PositiveFloat
+    hard_negative_min_m: PositiveFloat
+
+    @model_validator(mode="after")
+    def _spacings(self) -> "AnchorConfig":
+        if min(self.query_spacing_m, self.database_spacing_m) < self.trajectory_spacing_m:
+            raise ValueError("query_spacing_m and database_spacing_m must be >= trajectory_spacing_m")
+        if self.positive_max_m > self.hard_negative_min_m:
+            raise ValueError("positive_max_m must be <= hard_negative_min_m")
+        return self
+
+
+class TransferEvaluationConfig(Section):
+    """How the transfer evaluation builds QCSA's segments on anchors (qcsa.transfer_evaluation); no threshold:
+    every threshold is the library's."""
+
+    segment_steps: Literal["keyframes", "anchors"]
+
+
+class TransferConfig(Section):
+    """The fixed-transfer validation (Table VI): the bridge world, its sequences, the evaluations and anchors."""
+
+    world: BridgeWorldConfig
+    drive: BridgeDriveConfig
+    routes: Annotated[dict[Name, TransferRouteSpec], Field(min_length=2)]
+    pairs: Annotated[list[Annotated[list[Name], Field(min_length=2, max_length=2)]], Field(min_length=1)]
+    anchors: AnchorConfig
+    evaluation: TransferEvaluationConfig
+
+    @model_validator(mode="after")
+    def _routes_and_pairs(self) -> "TransferConfig":
+        inner, outer = self.world.carriageway_m
+        for name, spec in self.routes.items():
+            if spec.start_m + spec.length_m > self.world.length_m:
+                raise ValueError(f"routes.{name}: start_m + length_m must stay on the bridge (world.length_m)")
+            if not inner < -spec.lane_offset_m < outer:
+                raise ValueError(
+                    f"routes.{name}: lane_offset_m must lie on the +x carriageway, between {-outer} and {-inner}"
+                )
+        for query, database in self.pairs:
+            unknown = [n for n in (query, database) if n not in self.routes]
+            if unknown:
+                raise ValueError(f"pairs: {unknown} are not transfer routes ({sorted(self.routes)})")
+            if query == database:
+                raise ValueError(f"pairs: [{query}, {database}] pairs a sequence with itself")
+        return self
+
+
+# --------------------------------------------------------------------------- shipped checkpoints (weights/)
+
+
+class WeightsWorldSpec(Section):
+    """A world of the weights training: its seed and the ``simulation.world`` keys it replaces (another layout)."""
+
+    seed: int
+    world: dict[str, Any]
+
+
+class WeightsRouteSpec(RouteSpec):
+    """A route of the weights training, driven in the named world of ``weights_training.worlds``."""
+
+    world: Name
+
+
+class WeightsTrainingConfig(Section):
+    """Training the shipped checkpoints ``<weights_dir>/<family>.pt`` (``snakemake train_weights``, not in ``all``).
+
+    ``validation`` names the held-out routes (recall@1 every ``eval_every``
+    steps; the run stops after ``patience`` evaluations without a new best);
+    the other routes are trained on. ``training.<family>`` replaces keys of
+    ``descriptors.<family>.params.training`` for this run (``steps``: the most
+    steps). A resume checkpoint is written every ``checkpoint_every`` steps.
+    """
+
+    weights_dir: str
+    worlds: Annotated[dict[Name, WeightsWorldSpec], Field(min_length=1)]
+    sequences: Annotated[dict[Name, WeightsRouteSpec], Field(min_length=2)]
+    validation: Annotated[list[Name], Field(min_length=1)]
+    eval_every: PositiveInt
+    patience: PositiveInt
+    checkpoint_every: PositiveInt
+    training: dict[Name, dict[str, Any]]
+
+    @model_validator(mode="after")
+    def _routes(self) -> "WeightsTrainingConfig":
+        unknown = sorted({spec.world for spec in self.sequences.values()} - set(self.worlds))
+        if unknown:
+            raise ValueError(f"sequences drive in worlds {unknown} that are not in worlds ({sorted(self.worlds)})")
+        held_out = set(self.validation)
+        if not held_out <= set(self.sequences) or held_out == set(self.sequences):
+            raise ValueError("validation must name some, not all, of sequences")
+        return self
+
+    @property
+    def training_sequences(self) -> list[str]:
+        """The routes trained on (every route not in ``validation``), in config order."""
+        return [name for name in self.sequences if name not in self.validation]
+
+    def world_section(self, name: str, world: dict[str, Any]) -> dict[str, Any]:
+        """The ``simulation.world`` section ``world`` with world ``name``'s keys and seed in place."""
+        spec = self.worlds[name]
+        return {**world, **spec.world, "seed": spec.seed}
+
+    def family_entry(self, family: str, entry: dict[str, Any]) -> dict[str, Any]:
+        """``descriptors.<family>`` with this run's training keys (``training.<family>``) and ``weights: null``."""
+        params = entry["params"]
+        training = {**params["training"], **self.training.get(family, {})}
+        return {**entry, "params": {**params, "weights": None, "training": training}}
+
+
 # --------------------------------------------------------------------------- the whole pipeline
 
 
@@ -480,10 +754,36 @@ class PipelineConfig(Section):
     llr_tests: LlrTestConfig
     gate: GateConfig
     pgo: PgoConfig
+    robust_backends: RobustBackendsConfig
     seqslam: SeqSlamConfig
     diagnostics: DiagnosticsConfig
     runtime: RuntimeConfig
     sweeps: SweepsConfig
+    # null: no fixed-transfer study (Table VI's claims read "table not built").
+    transfer: TransferConfig | None = None
+    weights_training: WeightsTrainingConfig
+
+    @model_validator(mode="after")
+    def _weights_training(self) -> "PipelineConfig":
+        spec = self.weights_training
+        evaluation_world = [name for name, world in spec.worlds.items() if world.seed == self.simulation.world.seed]
+        if evaluation_world:
+            raise ValueError(f"weights_training.worlds {evaluation_world} use the evaluation world's seed")
+        clash = sorted(set(spec.sequences) & set(self.sequences + self.training_sequences))
+        if clash:
+            raise ValueError(f"weights_training.sequences {clash} reuse names of sequences or training_sequences")
+        for name in spec.worlds:
+            try:
+                WorldConfig.model_validate(spec.world_section(name, self.simulation.world.model_dump()))
+            except ValidationError as error:
+                problems = "; ".join(_format_error(e) for e in error.errors())
+                raise ValueError(f"weights_training.worlds.{name}.world: {problems}") from None
+        for family in spec.training:
+            entry = self.descriptors.get(family)
+            if entry is None or not getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False):
+                raise ValueError(f"weights_training.training.{family}: not a learned family of descriptors")
+            DescriptorEntry.model_validate(spec.family_entry(family, entry.model_dump()))
+        return self
 
     @model_validator(mode="after")
     def _sequences(self) -> "PipelineConfig":

@@ -105,18 +105,43 @@ def reference_loop_pairs(
     return np.column_stack([q[aligned], t[aligned]]).astype(np.int64)
 
 
+class MotionClusterTracker:
+    """Motion clusters of a trajectory that grows one position at a time (the online Admitter's and, position by
+    position, :func:`motion_clusters`).
+
+    A keyframe opens a new cluster when its path length (m) reaches the current cluster's first keyframe's
+    path length plus ``cluster_size_m``, so a keyframe's cluster depends only on the path up to it.
+    """
+
+    def __init__(self, cluster_size_m: float):
+        self.cluster_size_m = cluster_size_m
+        self.cluster_id: list[int] = []
+        self._previous: np.ndarray | None = None
+        self._arc = 0.0
+        self._cluster_start_arc = 0.0
+
+    def add(self, position: np.ndarray) -> int:
+        """The cluster id of the next keyframe at ``position`` (3,), metres."""
+        position = np.asarray(position, dtype=np.float64)
+        if self._previous is None:
+            self.cluster_id.append(0)
+        else:
+            self._arc += path_length(np.stack([self._previous, position]))[1]
+            if self._arc >= self._cluster_start_arc + self.cluster_size_m:
+                self._cluster_start_arc = self._arc
+                self.cluster_id.append(self.cluster_id[-1] + 1)
+            else:
+                self.cluster_id.append(self.cluster_id[-1])
+        self._previous = position
+        return self.cluster_id[-1]
+
+
+
 def motion_clusters(position: np.ndarray, *, cluster_size_m: float) -> np.ndarray:
-    """(N,) motion-cluster id of each keyframe along the (N, 3) reference positions."""
-    arc = path_length(position)
-    # First keyframe whose path length from keyframe k reaches the cluster size.
-    next_start = np.searchsorted(arc, arc + cluster_size_m, side="left")
-    start = np.zeros(len(arc), dtype=bool)
-    k = 0
-    # Each cluster starts where the previous one ends: a serial chain, one step per cluster.
-    while k < len(arc):
-        start[k] = True
-        k = next_start[k]
-    return np.cumsum(start, dtype=np.int64) - 1
+    """(N,) motion-cluster id of each keyframe along the (N, 3) reference positions (:class:`MotionClusterTracker`
+    fed in order)."""
+    tracker = MotionClusterTracker(cluster_size_m)
+    return np.array([tracker.add(p) for p in np.asarray(position, dtype=np.float64)], dtype=np.int64)
 
 
 def positive_cluster_pairs(loop_pairs: np.ndarray, cluster_id: np.ndarray) -> np.ndarray:

@@ -53,11 +53,11 @@ class PgoResult:
     budget_exhausted: bool  # stopped by the evaluation cap rather than by convergence
 
 
-class _BudgetExhausted(Exception):
+class BudgetExhausted(Exception):
     """Raised inside GTSAM's error evaluation when the evaluation budget is used up."""
 
 
-class _EvaluationCounter:
+class EvaluationCounter:
     """Counts the graph's nonlinear error evaluations through a zero-residual custom factor."""
 
     def __init__(self, budget: int):
@@ -72,12 +72,12 @@ class _EvaluationCounter:
             jacobians[0] = np.zeros((1, 3))
         elif self.armed:
             if self.count == self.budget:
-                raise _BudgetExhausted
+                raise BudgetExhausted
             self.count += 1
         return np.zeros(1)
 
 
-def _sigmas(sigma: list[float]) -> gtsam.noiseModel.Diagonal:
+def diagonal_noise(sigma: list[float]) -> gtsam.noiseModel.Diagonal:
     """Diagonal (x, y, theta) noise from [metres, degrees]."""
     metres, degrees = sigma
     return gtsam.noiseModel.Diagonal.Sigmas(np.array([metres, metres, np.deg2rad(degrees)]))
@@ -104,19 +104,20 @@ def _check_inputs(
             raise ValueError(f"{name} contains non-finite values")
 
 
-def optimize_pose_graph(
+def pose_graph(
     odometry: np.ndarray,
     loop_pairs: np.ndarray,
     loop_measurements: np.ndarray,
     *,
     anchor: np.ndarray,
     config: PgoConfig,
-) -> PgoResult:
-    """Optimise the SE(2) graph of (N, 3) odometry poses and (M, 2) loop pairs (q, t) with measurements.
+    loop_noise: gtsam.noiseModel.Base | None = None,
+) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
+    """The graph of the module docstring and its initial estimate (the odometry chain started at ``anchor``).
 
-    ``loop_measurements`` are poses of t in the frame of q (x, y metres, yaw
-    radians); M = 0 gives the odometry-only trajectory. ``anchor`` (3,) is
-    where keyframe 0 is fixed (the reference's first pose).
+    Factor 0 is the prior, factors 1..N-1 the odometry steps, N..N+M-1 the loops, each with ``loop_noise``
+    (default: the Gaussian ``config.loop_sigma``). Inputs as :func:`optimize_pose_graph`; raises ValueError on
+    malformed or non-finite ones.
     """
     odometry = np.asarray(odometry, dtype=np.float64)
     loop_pairs = np.asarray(loop_pairs).reshape(-1, 2)
@@ -133,28 +134,60 @@ def optimize_pose_graph(
     values = gtsam.Values()
     for k, (x, y, yaw) in enumerate(initial):
         values.insert(k, gtsam.Pose2(x, y, yaw))
-    odometry_noise = _sigmas(config.odometry_sigma)
+    odometry_noise = diagonal_noise(config.odometry_sigma)
     graph.add(gtsam.PriorFactorPose2(0, gtsam.Pose2(*anchor), odometry_noise))
     for k, (x, y, yaw) in enumerate(steps):
         graph.add(gtsam.BetweenFactorPose2(k, k + 1, gtsam.Pose2(x, y, yaw), odometry_noise))
-    loop_noise = _sigmas(config.loop_sigma)
+    loop_noise = loop_noise if loop_noise is not None else diagonal_noise(config.loop_sigma)
     for (q, t), (x, y, yaw) in zip(loop_pairs, loop_measurements):
         graph.add(gtsam.BetweenFactorPose2(int(q), int(t), gtsam.Pose2(x, y, yaw), loop_noise))
+    return graph, values
 
-    counter = _EvaluationCounter(config.max_evaluations)
+
+def graph_poses(values: gtsam.Values, n_poses: int) -> np.ndarray:
+    """(N, 3) planar poses (x, y metres, yaw radians) of keys 0..N-1 of ``values``."""
+    return np.array([[p.x(), p.y(), p.theta()] for p in map(values.atPose2, range(n_poses))])
+
+
+def capped_levenberg_marquardt(
+    graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, n_poses: int, max_evaluations: int
+) -> PgoResult:
+    """Levenberg-Marquardt on ``graph`` from ``values`` under the evaluation cap of the module docstring."""
+    counter = EvaluationCounter(max_evaluations)
     graph.add(gtsam.CustomFactor(gtsam.noiseModel.Unit.Create(1), [0], counter))
     params = gtsam.LevenbergMarquardtParams()
-    params.setMaxIterations(config.max_evaluations)
+    params.setMaxIterations(max_evaluations)
     optimizer = gtsam.LevenbergMarquardtOptimizer(graph, values, params)
     initial_error = optimizer.error()
     try:
         optimizer.optimize()
         exhausted = False
-    except _BudgetExhausted:
+    except BudgetExhausted:
         exhausted = True
     counter.armed = False
-    result = optimizer.values()
-    poses = np.array([[p.x(), p.y(), p.theta()] for p in map(result.atPose2, range(len(odometry)))])
+    poses = graph_poses(optimizer.values(), n_poses)
     return PgoResult(
         poses, counter.count, optimizer.iterations(), initial_error, optimizer.error(), exhausted
     )
+
+
+def optimize_pose_graph(
+    odometry: np.ndarray,
+    loop_pairs: np.ndarray,
+    loop_measurements: np.ndarray,
+    *,
+    anchor: np.ndarray,
+    config: PgoConfig,
+    loop_noise: gtsam.noiseModel.Base | None = None,
+) -> PgoResult:
+    """Optimise the SE(2) graph of (N, 3) odometry poses and (M, 2) loop pairs (q, t) with measurements.
+
+    ``loop_measurements`` are poses of t in the frame of q (x, y metres, yaw
+    radians); M = 0 gives the odometry-only trajectory. ``anchor`` (3,) is
+    where keyframe 0 is fixed (the reference's first pose). ``loop_noise``
+    replaces the Gaussian loop noise (the robust back ends' M-estimators).
+    """
+    graph, values = pose_graph(
+        odometry, loop_pairs, loop_measurements, anchor=anchor, config=config, loop_noise=loop_noise
+    )
+    return capped_levenberg_marquardt(graph, values, len(odometry), config.max_evaluations)

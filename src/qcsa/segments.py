@@ -7,6 +7,9 @@ keyframes older than its query index (t_m + s i <= q + i - exclusion);
 candidates missing from the top-M (index -1) have no paths. A path's score
 T is the sum of its pair LLRs; a query's best segment maximises T over m, s
 and h in [n_min, n_max], the first maximum in (m, s, h) order on ties.
+:func:`anchored_paths` builds the same paths for a subset of anchor queries
+against another sequence (no exclusion; both sides may step ``stride``
+keyframes per pair), as the fixed-transfer evaluation needs.
 
 Every query is handled at once: the path positions form (N, M, S, n_max)
 index arrays, the pair values are one gather from the score matrix, and the
@@ -60,25 +63,49 @@ def segment_paths(
 ) -> SegmentPaths:
     """The candidate paths of every query of a within-sequence top-M table (N, M) of database indices."""
     topm_idx = np.asarray(topm_idx, dtype=np.int64)
-    n_min, n_max = int(horizon[0]), int(horizon[1])
     if topm_idx.ndim != 2:
         raise ValueError(f"topm_idx must be (N, M), got shape {topm_idx.shape}")
+    n = topm_idx.shape[0]
+    return anchored_paths(np.arange(n), topm_idx, directions, horizon, n_query=n, n_database=n, exclusion=exclusion)
+
+
+def anchored_paths(
+    query_start: np.ndarray,
+    candidates: np.ndarray,
+    directions: list[int] | tuple[int, ...],
+    horizon: tuple[int, int],
+    *,
+    n_query: int,
+    n_database: int,
+    stride: int = 1,
+    exclusion: int | None = None,
+) -> SegmentPaths:
+    """The paths {(q_j + stride i, t_jm + s stride i)} of N anchor queries q_j (N,) and their candidates (N, M).
+
+    Indices are keyframes of a query sequence of ``n_query`` and a database of
+    ``n_database`` keyframes (one sequence when ``exclusion`` is given: then
+    every database index must also be at least ``exclusion`` older than its
+    query index). :func:`segment_paths` is the case q_j = j, stride 1.
+    """
+    query_start = np.asarray(query_start, dtype=np.int64)
+    topm_idx = np.asarray(candidates, dtype=np.int64)
+    n_min, n_max = int(horizon[0]), int(horizon[1])
+    if topm_idx.ndim != 2 or query_start.shape != topm_idx.shape[:1]:
+        raise ValueError(f"need (N,) query anchors and (N, M) candidates, got {query_start.shape}, {topm_idx.shape}")
     if not 1 <= n_min <= n_max:
         raise ValueError(f"horizon must be [n_min, n_max] with 1 <= n_min <= n_max, got {horizon}")
     if not directions or any(s not in (1, -1) for s in directions):
         raise ValueError(f"directions must be a non-empty list of +1/-1, got {directions}")
-    n = topm_idx.shape[0]
-    i = np.arange(n_max)
+    if stride < 1:
+        raise ValueError(f"stride must be a positive number of keyframes, got {stride}")
+    i = np.arange(n_max) * stride
     s = np.asarray(directions, dtype=np.int64)
-    query_idx = np.arange(n)[:, None, None, None] + i  # (N, 1, 1, n_max)
+    query_idx = query_start[:, None, None, None] + i  # (N, 1, 1, n_max)
     db_idx = topm_idx[:, :, None, None] + s[:, None] * i  # (N, M, S, n_max)
     query_idx = np.broadcast_to(query_idx, db_idx.shape)
-    present = (
-        (topm_idx[:, :, None, None] >= 0)
-        & (query_idx < n)
-        & (db_idx >= 0)
-        & (db_idx <= query_idx - exclusion)
-    )
+    present = (topm_idx[:, :, None, None] >= 0) & (query_idx < n_query) & (db_idx >= 0) & (db_idx < n_database)
+    if exclusion is not None:
+        present &= db_idx <= query_idx - exclusion
     exists = np.logical_and.accumulate(present, axis=-1)
     return SegmentPaths(
         query_idx=np.where(exists, query_idx, 0),
@@ -90,9 +117,15 @@ def segment_paths(
     )
 
 
-def pair_values(paths: SegmentPaths, matrix: np.ndarray) -> np.ndarray:
-    """(N, M, S, n_max) float64 ``matrix[q, t]`` at every existing path position, NaN elsewhere."""
-    values = np.asarray(matrix)[paths.query_idx, paths.db_idx].astype(np.float64)
+def pair_values(paths: SegmentPaths, matrix: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """(N, M, S, n_max) float64 ``matrix[q, t]`` at every existing path position, NaN elsewhere.
+
+    ``rows`` (the shape of ``paths.query_idx``) names the matrix row that holds each position's query
+    keyframe, for a matrix of only some query rows (the streaming admitter's look-ahead window); by
+    default the row is the query index itself.
+    """
+    rows = paths.query_idx if rows is None else rows
+    values = np.asarray(matrix)[rows, paths.db_idx].astype(np.float64)
     return np.where(paths.exists, values, np.nan)
 
 

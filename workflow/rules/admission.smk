@@ -1,15 +1,6 @@
 # Loop admission (docs/architecture.md): each policy's proposals for the shared gate (gate.smk), then its
-# factors from the gate results, and the pair-level LLR stages of Table V. The policy lists are in common.smk.
-
-
-def proposal_horizon(policy):
-    """The horizon name of a QCSA proposal policy (QCSA_PROPOSALS)."""
-    return next(h for h, p in QCSA_PROPOSALS.items() if p == policy)
-
-
-def qcsa_budget_factors(wildcards):
-    """QCSA's factors of the job's descriptor: their number is the same-budget rows' budget."""
-    return f"{RESULTS}/factors/qcsa/{wildcards.descriptor}.parquet"
+# factors from the gate results, and the pair-level LLR stages of Table V. The policy lists and the input
+# functions proposal_horizon and qcsa_budget_factors are in common.smk.
 
 
 rule top1_proposals:
@@ -20,11 +11,15 @@ rule top1_proposals:
         f"{RESULTS}/proposals/top1/{{descriptor}}.parquet",
     log:
         f"{LOGS}/top1_proposals/{{descriptor}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         code=code("top1_proposals.py"),
-    message:
-        "--- Proposing the Top1 pairs of {wildcards.descriptor}."
     script:
         "../scripts/top1_proposals.py"
 
@@ -44,13 +39,17 @@ rule top1_factors:
         f"{LOGS}/top1_factors/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(TOP1_FACTOR_POLICIES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         gate_on=lambda wc: TOP1_FACTOR_POLICIES[wc.policy],
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         code=code("top1_factors.py"),
-    message:
-        "--- Selecting the {wildcards.policy} factors of {wildcards.descriptor}."
     script:
         "../scripts/top1_factors.py"
 
@@ -71,13 +70,17 @@ rule qcsa_proposals:
         f"{LOGS}/qcsa_proposals/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(QCSA_PROPOSALS.values()),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         qcsa=lambda wc: qcsa_settings("directions", "representatives", horizon=HORIZONS[proposal_horizon(wc.policy)]),
         loosest_delta=LOOSEST_DELTA,
         code=code("qcsa_proposals.py"),
-    message:
-        "--- Proposing the {wildcards.policy} representative pairs of {wildcards.descriptor}."
     script:
         "../scripts/qcsa_proposals.py"
 
@@ -105,6 +108,12 @@ rule qcsa_factors:
         f"{LOGS}/qcsa_factors/{{policy}}.log",
     wildcard_constraints:
         policy="|".join(QCSA_POLICIES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
@@ -115,11 +124,9 @@ rule qcsa_factors:
             "suppression_frames",
             horizon=HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]],
         ),
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         labels=config["labels"],
         code=code("qcsa_factors.py"),
-    message:
-        "--- Admitting the {wildcards.policy} factors."
     script:
         "../scripts/qcsa_factors.py"
 
@@ -132,12 +139,16 @@ rule seqslam_proposals:
         f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
     log:
         f"{LOGS}/seqslam_proposals/{{descriptor}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         seqslam=config["seqslam"],
         code=code("seqslam_proposals.py"),
-    message:
-        "--- Matching the SeqSLAM sequences of {wildcards.descriptor}."
     script:
         "../scripts/seqslam_proposals.py"
 
@@ -156,12 +167,16 @@ rule seqslam_factors:
         f"{RESULTS}/factors/seqslam/{{descriptor}}.parquet",
     log:
         f"{LOGS}/seqslam_factors/{{descriptor}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         code=code("seqslam_factors.py"),
-    message:
-        "--- Selecting the SeqSLAM factors of {wildcards.descriptor}."
     script:
         "../scripts/seqslam_factors.py"
 
@@ -177,11 +192,11 @@ rule sparse_top1_factors:
         f"{LOGS}/sparse_top1_factors/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
         policy="|".join(SPARSE_TOP1_POLICIES),
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         code=code("sparse_top1_factors.py"),
-    message:
-        "--- Cutting the {wildcards.policy} factors of {wildcards.descriptor} to the QCSA budget."
     script:
         "../scripts/sparse_top1_factors.py"
 
@@ -203,14 +218,18 @@ rule llr_stage:
         f"{LOGS}/llr_stage/{{stage}}.log",
     wildcard_constraints:
         stage="|".join(LLR_STAGES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
         qcsa=qcsa_settings("directions", horizon=HORIZONS[MAIN_HORIZON]),
         llr_tests=config["llr_tests"],
         code=code("llr_stage.py"),
-    message:
-        "--- Running the {wildcards.stage} stage."
     script:
         "../scripts/llr_stage.py"
 

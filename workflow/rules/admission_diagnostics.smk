@@ -20,10 +20,28 @@ rule calibration_validity:
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         tex=f"{PAPER_TABLES}/calibration_validity.tex",
-        csv=f"{RESULTS}/tables/calibration_validity.csv",
-        figure=f"{RESULTS}/figures/calibration_validity.png",
+        csv=report(
+            f"{RESULTS}/tables/calibration_validity.csv",
+            caption="../../report/calibration_validity.rst",
+            category="Calibration",
+            subcategory="All descriptors",
+            labels={"item": "table"},
+        ),
+        figure=report(
+            f"{RESULTS}/figures/calibration_validity.png",
+            caption="../../report/calibration_validity_figure.rst",
+            category="Calibration",
+            subcategory="All descriptors",
+            labels={"item": "validity figure"},
+        ),
     log:
         f"{LOGS}/calibration_validity.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         dataset=DATASET,
         sequences=SEQUENCES,
@@ -32,8 +50,6 @@ rule calibration_validity:
         sweeps=config_keys("sweeps", "delta"),
         labels=config_keys("labels", "overlap_min_pairs", "overlap_max_gap"),
         code=code("calibration_validity.py"),
-    message:
-        "--- Measuring calibration validity on the held-out folds."
     script:
         "../scripts/calibration_validity.py"
 
@@ -63,10 +79,28 @@ rule admission_funnel:
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
         tex=f"{PAPER_TABLES}/admission_funnel.tex",
-        csv=f"{RESULTS}/tables/admission_funnel.csv",
-        figure=f"{RESULTS}/figures/admission_funnel.png",
+        csv=report(
+            f"{RESULTS}/tables/admission_funnel.csv",
+            caption="../../report/admission_funnel.rst",
+            category="Diagnostics",
+            subcategory="Admission funnel",
+            labels={"item": "table"},
+        ),
+        figure=report(
+            f"{RESULTS}/figures/admission_funnel.png",
+            caption="../../report/admission_funnel_figure.rst",
+            category="Diagnostics",
+            subcategory="Admission funnel",
+            labels={"item": "funnel figure"},
+        ),
     log:
         f"{LOGS}/admission_funnel.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         dataset=DATASET,
         sequences=SEQUENCES,
@@ -74,7 +108,7 @@ rule admission_funnel:
         policies=FUNNEL_POLICIES,
         proposal_policies=FUNNEL_PROPOSAL_POLICIES,
         qcsa=qcsa_settings("delta", "directions", "horizon", "representatives", "suppression_frames"),
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         labels=config_keys(
             "labels",
             "cluster_size_m",
@@ -85,7 +119,5 @@ rule admission_funnel:
         ),
         diagnostics=config_keys("diagnostics", "near_miss_m"),
         code=code("admission_funnel.py"),
-    message:
-        "--- Counting the admission funnel of QCSA, Top1+G-ICP and SeqSLAM."
     script:
         "../scripts/admission_funnel.py"

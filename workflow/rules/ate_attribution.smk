@@ -26,6 +26,12 @@ rule ate_attribution:
         f"{BENCHMARKS}/ate_attribution/{{policy}}.tsv"
     wildcard_constraints:
         policy="|".join(ATE_ATTRIBUTION_POLICIES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
@@ -33,8 +39,6 @@ rule ate_attribution:
         diagnostics=config["diagnostics"],
         labels=config["labels"],
         code=code("ate_attribution.py"),
-    message:
-        "--- Attributing the {wildcards.policy} ATE to its worst factors."
     script:
         "../scripts/ate_attribution.py"
 
@@ -51,9 +55,17 @@ rule ate_attribution_table:
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
         tex=f"{PAPER_TABLES}/ate_attribution.tex",
-        csv=f"{RESULTS}/tables/ate_attribution.csv",
+        csv=report(
+            f"{RESULTS}/tables/ate_attribution.csv",
+            caption="../../report/ate_attribution.rst",
+            category="Diagnostics",
+            subcategory="ATE attribution",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/ate_attribution_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         dataset=config["dataset"],
         policies=ATE_ATTRIBUTION_POLICIES,
@@ -61,8 +73,6 @@ rule ate_attribution_table:
         pgo=config["pgo"],
         diagnostics=config["diagnostics"],
         code=code("ate_attribution_table.py"),
-    message:
-        "--- Writing the ATE-attribution table."
     script:
         "../scripts/ate_attribution_table.py"
 

@@ -22,13 +22,17 @@ rule calibration:
         f"{LOGS}/calibration/{{descriptor}}/{{horizon}}.log",
     benchmark:
         f"{BENCHMARKS}/calibration/{{descriptor}}/{{horizon}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         qcsa=lambda wc: qcsa_settings(*CALIBRATION_KEYS, horizon=HORIZONS[wc.horizon]),
         llr_tests=config["llr_tests"],
         labels=config["labels"],
         code=code("calibration.py"),
-    message:
-        "--- Calibrating {wildcards.descriptor} ({wildcards.horizon}) leave-one-sequence-out."
     script:
         "../scripts/calibration.py"

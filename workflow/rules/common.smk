@@ -3,20 +3,30 @@
 
 import os
 import sys
+from math import ceil
+
+import numpy as np
+import pyarrow.parquet as pq
+import yaml
 
 from qcsa.config import ConfigError, validate_config
-from qcsa.provenance import code_hash
+from qcsa.descriptors.learned.train_weights import training_setup
+from qcsa.descriptors.registry import plugin_module, resolve_kind
+from qcsa.io.keyframes import minimum_keyframes
+from qcsa.io.sources import parse_source, source_path
+from qcsa.provenance import code_hash, module_provenance
+from qcsa.report.claims_worlds import pipeline_hash, world_run_config
 
 # Validate the merged config (config.yaml + --configfile + --config) and write
 # the typed values back: nested --config values arrive as strings. A bad config
 # prints its message alone (no traceback lines) and exits with status 1.
 try:
-    _validated = validate_config(config)
+    VALIDATED_CONFIG = validate_config(config)
 except ConfigError as error:
     print(error, file=sys.stderr)
     sys.exit(1)
 config.clear()
-config.update(_validated.model_dump())
+config.update(VALIDATED_CONFIG.model_dump())
 
 DATASET = config["dataset"]
 RESULTS = f"results/{DATASET}"
@@ -121,3 +131,220 @@ SENSITIVITY_ROWS = [("delta", f"{delta:.2f}", policy) for delta, policy in DELTA
 SENSITIVITY_POLICIES = [policy for _, _, policy in SENSITIVITY_ROWS]
 # Rows of Table IV after the odometry-only row, in row order (qcsa.report.same_budget.METHOD_LABELS).
 SAME_BUDGET_POLICIES = [*SPARSE_TOP1_POLICIES, "seqslam", "qcsa"]
+
+# ----------------------------------------------------------------------------- studies beside the paper's tables
+
+# Table VI (transfer_data.smk, transfer.smk): `transfer: null` runs no fixed-transfer study, and the claims of
+# Table VI read "table not built".
+TRANSFER_STUDY = config["transfer"] is not None
+TRANSFER = f"{RESULTS}/transfer"
+TRANSFER_SEQUENCES = list(config["transfer"]["routes"]) if TRANSFER_STUDY else []
+# The evaluations [query, database] (transfer.pairs), one "<query>__<database>" name each.
+TRANSFER_PAIRS = config["transfer"]["pairs"] if TRANSFER_STUDY else []
+TRANSFER_EVALUATIONS = [f"{query}__{database}" for query, database in TRANSFER_PAIRS]
+
+# The study worlds and what each one is (the caption's words); the overlay of each is config/world_<name>.yaml.
+WORLDS = {
+    "paper_stats": "dataset statistics matched to the paper's (query groups, reference-positive cluster pairs "
+    "per query, odometry-only ATE), never its results",
+    "realistic_revisits": "heading jitter, wider lateral offsets, OS1-like range noise and dropouts, people and carts "
+    "that move between passes, books and objects that change between sequences",
+    "label_reverse": "the default world with correct reverse-direction revisits counted as loops (labels rotation "
+    "tolerance 180 deg: the sensor sees 360 deg)",
+}
+WORLD_DESCRIPTIONS = {"default": "the default world (config/config.yaml)", **WORLDS}
+
+# The robust-back-end study (robust_backends.smk).
+ROBUST_POLICIES = config["robust_backends"]["policies"]
+ROBUST_BACKENDS = config["robust_backends"]["backends"]
+# The robust_backends keys each back end reads (qcsa.robust_backends): a parameter change reruns only its jobs.
+ROBUST_BACKEND_KEYS = {
+    "gaussian": [],
+    "huber": ["huber_k"],
+    "cauchy": ["cauchy_k"],
+    "dcs": ["dcs_phi"],
+    "gnc_tls": ["inlier_probability", "gnc_max_iterations"],
+    "gnc_gm": ["inlier_probability", "gnc_max_iterations"],
+    "pcm": ["inlier_probability"],
+}
+
+# The shipped checkpoints (train_weights.smk, outside `all`).
+WEIGHTS_TRAINING = config["weights_training"]
+WEIGHTS_DIR = WEIGHTS_TRAINING["weights_dir"]
+WEIGHTS_SEQUENCES = f"{RESULTS}/weights_training/sequences"
+# Resumable training checkpoints (model, optimiser and RNG states) of train_weights_family.
+WEIGHTS_RESUME = f"{RESULTS}/weights_checkpoints"
+
+# ----------------------------------------------------------------------------- input and param functions
+
+# Input, param and threads functions of the stage files (snakemake --lint wants functions apart from rules).
+SOURCE = config["source"]
+
+
+def odometry_file(wildcards):
+    """The odometry trajectory of a real-data sequence: the configured pose file or KISS-ICP's output."""
+    if SOURCE["odometry"]["kind"] == "kiss_icp":
+        return f"{RESULTS}/odometry/{wildcards.seq}.tum"
+    return str(source_path(parse_source(SOURCE), SOURCE["odometry"]["file"], wildcards.seq))
+
+
+def min_keyframes(wildcards):
+    """Keyframes an evaluation sequence needs for one full segment of the longest configured horizon (main
+    or sweep) beyond the exclusion; a training sequence needs one."""
+    if wildcards.seq not in SEQUENCES:
+        return 1
+    longest = max(horizon[1] for horizon in HORIZONS.values())
+    return minimum_keyframes(config["retrieval"]["exclusion_frames"], longest)
+
+
+def is_learned(descriptor):
+    """Whether a configured family is a network with weights (qcsa.descriptors.learned)."""
+    return getattr(resolve_kind(config["descriptors"][descriptor]["kind"]), "learned", False)
+
+
+def descriptor_code(script_hash, descriptor):
+    """A rule's code param: ``script_hash`` (code() of its script), and for a plugin kind also its module's hash
+    or package version (qcsa.provenance.module_provenance), so editing a plugin reruns the jobs that run it."""
+    plugin = plugin_module(config["descriptors"][descriptor]["kind"])
+    return script_hash if plugin is None else f"{script_hash}+{module_provenance(plugin)}"
+
+
+def descriptor_threads(wildcards):
+    """A learned family's configured torch threads; 1 for the others (Snakemake caps it at --cores)."""
+    return config["descriptors"][wildcards.descriptor]["params"]["threads"] if is_learned(wildcards.descriptor) else 1
+
+
+def descriptor_weights(wildcards):
+    """{weights: checkpoint} of a learned family (the configured file, or the trained one if null); {} otherwise."""
+    if not is_learned(wildcards.descriptor):
+        return {}
+    weights = config["descriptors"][wildcards.descriptor]["params"]["weights"]
+    return {"weights": weights if weights is not None else f"{RESULTS}/models/{wildcards.descriptor}.pt"}
+
+
+def proposal_horizon(policy):
+    """The horizon name of a QCSA proposal policy (QCSA_PROPOSALS)."""
+    return next(h for h, p in QCSA_PROPOSALS.items() if p == policy)
+
+
+def qcsa_budget_factors(wildcards):
+    """QCSA's factors of the job's descriptor: their number is the same-budget rows' budget."""
+    return f"{RESULTS}/factors/qcsa/{wildcards.descriptor}.parquet"
+
+
+def gate_proposals(wildcards):
+    """Proposal tables of every policy for the job's descriptor (PROPOSAL_POLICIES read at DAG time)."""
+    return expand(f"{RESULTS}/proposals/{{policy}}/{wildcards.descriptor}.parquet", policy=PROPOSAL_POLICIES)
+
+
+def gate_cache_dir(wildcards):
+    """The gate job's cache folder, gate.cache_dir/<descriptor>/<seq> (relative to results/<dataset>/ unless
+    absolute); None when gate.cache_dir is null (no cache: every proposed pair is registered)."""
+    if config["gate"]["cache_dir"] is None:
+        return None
+    return os.path.join(RESULTS, config["gate"]["cache_dir"], wildcards.descriptor, wildcards.seq)
+
+
+# The gate settings the factor, table and diagnostic jobs read: every key but cache_dir, which only says where
+# the gate job keeps its registrations (so moving the cache reruns no job).
+GATE_SETTINGS = {key: value for key, value in config["gate"].items() if key != "cache_dir"}
+
+# ----------------------------------------------------------------------------- cluster resources
+
+# mem_mb (MB) and runtime (minutes) of the non-local rules, for cluster executors (docs/cluster.md): 1.5 x the
+# peak RSS and 10 x the wall time measured on the default run (results/<dataset>/benchmarks/), rounded up, at
+# least 1000 MB and 10 minutes; jobs that hold N x N score matrices add the terms below.
+MATRIX_BYTES_PER_PAIR = 40  # a score and a yaw matrix (float32) and their float64 working copies, per (q, t)
+BLOCK_MEMORY_PER_DESCRIPTOR_BYTE = 40  # block-wise distances of a score-matrix job, per byte of its descriptors
+
+
+def keyframe_count(path):
+    """Keyframes of a keyframes table (its row count), a score file (rows of its top-M table) or a descriptor
+    stack (its first axis), read without loading the data. A missing file raises FileNotFoundError naming it, which
+    Snakemake shows as <TBD> in a dry run before the file exists."""
+    os.stat(path)
+    if str(path).endswith(".parquet"):
+        return pq.read_metadata(path).num_rows
+    if str(path).endswith(".npz"):
+        with np.load(path) as arrays:
+            return arrays["topm_idx"].shape[0]
+    return np.load(path, mmap_mode="r").shape[0]
+
+
+def score_matrix_mem_mb(wildcards, input):
+    """mem_mb of a (cross) score-matrix job: 1000 MB, the block distances over its descriptor stacks and
+    MATRIX_BYTES_PER_PAIR per (query, database) pair."""
+    stacks = [input.queries, input.get("database", input.queries)]
+    pairs = keyframe_count(stacks[0]) * keyframe_count(stacks[1])
+    descriptor_bytes = sum(os.path.getsize(path) for path in set(stacks))
+    return 1000 + ceil((BLOCK_MEMORY_PER_DESCRIPTOR_BYTE * descriptor_bytes + MATRIX_BYTES_PER_PAIR * pairs) / 1e6)
+
+
+def score_files_mem_mb(wildcards, input):
+    """mem_mb of a job that loads the score matrices ``input.scores``: 1000 MB and MATRIX_BYTES_PER_PAIR per
+    pair of every matrix (all held at once)."""
+    pairs = sum(keyframe_count(path) ** 2 for path in input.scores)
+    return 1000 + ceil(MATRIX_BYTES_PER_PAIR * pairs / 1e6)
+
+
+def gate_mem_mb(wildcards, input):
+    """mem_mb of a gate job: 1000 MB and 1 MB per keyframe of its sequence (scans and registrations held)."""
+    return 1000 + keyframe_count(input.keyframes)
+
+
+# ----------------------------------------------------------------------------- functions of the studies
+
+
+def transfer_anchors_file(query, database):
+    """Anchors and anchor-pair labels of the transfer evaluation of ``query`` against ``database``."""
+    return f"{TRANSFER}/anchors/{query}__{database}.npz"
+
+
+def transfer_gate_cache_dir(wildcards):
+    """The transfer gate job's cache folder, gate.cache_dir/transfer/<descriptor>/<query>__<database> (relative to
+    results/<dataset>/ unless absolute); None when gate.cache_dir is null."""
+    if config["gate"]["cache_dir"] is None:
+        return None
+    evaluation = f"{wildcards.query}__{wildcards.database}"
+    return os.path.join(RESULTS, config["gate"]["cache_dir"], "transfer", wildcards.descriptor, evaluation)
+
+
+def robust_backend_settings(wildcards):
+    """The robust_backends keys the job's back end reads (ROBUST_BACKEND_KEYS)."""
+    return config_keys("robust_backends", *ROBUST_BACKEND_KEYS[wildcards.backend])
+
+
+def weights_world(wildcards):
+    """The simulation.world section of a weights-training route's world (its seed and layout keys in place)."""
+    world = WEIGHTS_TRAINING["sequences"][wildcards.seq]["world"]
+    return VALIDATED_CONFIG.weights_training.world_section(world, config["simulation"]["world"])
+
+
+def weights_route(wildcards):
+    """The route spec (seed, length) of a weights-training route."""
+    return {key: WEIGHTS_TRAINING["sequences"][wildcards.seq][key] for key in ("seed", "length_m")}
+
+
+def weights_setup(wildcards):
+    """Everything a learned family's shipped checkpoint depends on (qcsa.descriptors.learned.train_weights)."""
+    return training_setup(VALIDATED_CONFIG, wildcards.descriptor).model_dump()
+
+
+def weights_command(wildcards):
+    """How to reproduce a checkpoint, for its card: the target and the config overlays of this run."""
+    overlays = "".join(f" --configfile {path}" for path in workflow.overwrite_configfiles)
+    return f"snakemake -j2{overlays} -- {WEIGHTS_DIR}/{wildcards.descriptor}.pt"
+
+
+def world_config(name):
+    """The full configuration of study world ``name``: config/world_<name>.yaml merged onto config/config.yaml
+    (qcsa.report.claims_worlds.world_run_config; read when a job of that world is scheduled, so a broken overlay
+    stops only the study)."""
+    paths = [os.path.join(workflow.basedir, "config", f) for f in ("config.yaml", f"world_{name}.yaml")]
+    base, overlay = (yaml.safe_load(open(path)) for path in paths)
+    return world_run_config(base, overlay, name)
+
+
+def world_settings(key):
+    """A config section per block of the worlds table: this run's (``default``) and each study world's."""
+    return lambda wildcards: {"default": config[key], **{name: world_config(name)[key] for name in WORLDS}}

@@ -2,28 +2,10 @@
 # Simulated: ray-cast from the embedded world. Real data (source.kind kitti, mulran, helipr, rosbag):
 # odometry from the configured pose file or KISS-ICP on every scan, then keyframes and scans imported.
 
-from qcsa.io.keyframes import minimum_keyframes
+# SOURCE, odometry_file and min_keyframes are in common.smk.
+
 from qcsa.io.registry import source_manifest
-from qcsa.io.sources import parse_source, source_path, stream_settings
-
-SOURCE = config["source"]
-
-
-def odometry_file(wildcards):
-    """The odometry trajectory of a real-data sequence: the configured pose file or KISS-ICP's output."""
-    if SOURCE["odometry"]["kind"] == "kiss_icp":
-        return f"{RESULTS}/odometry/{wildcards.seq}.tum"
-    return str(source_path(parse_source(SOURCE), SOURCE["odometry"]["file"], wildcards.seq))
-
-
-def min_keyframes(wildcards):
-    """Keyframes an evaluation sequence needs for one full segment of the longest configured horizon (main
-    or sweep) beyond the exclusion; a training sequence needs one."""
-    if wildcards.seq not in SEQUENCES:
-        return 1
-    longest = max(horizon[1] for horizon in HORIZONS.values())
-    return minimum_keyframes(config["retrieval"]["exclusion_frames"], longest)
-
+from qcsa.io.sources import parse_source, stream_settings
 
 if SOURCE["kind"] == "simulated":
 
@@ -36,6 +18,12 @@ if SOURCE["kind"] == "simulated":
             f"{LOGS}/simulate_sequence/{{seq}}.log",
         benchmark:
             f"{BENCHMARKS}/simulate_sequence/{{seq}}.tsv"
+        conda:
+            "../envs/qcsa.yaml"
+        threads: 1
+        resources:
+            mem_mb=1000,
+            runtime=10,
         params:
             world=config["simulation"]["world"],
             world_seed=lambda wc: (
@@ -50,8 +38,6 @@ if SOURCE["kind"] == "simulated":
             keyframes=config["keyframes"],
             min_keyframes=min_keyframes,
             code=code("simulate_sequence.py"),
-        message:
-            "--- Simulating sequence {wildcards.seq}."
         script:
             "../scripts/simulate_sequence.py"
 
@@ -65,13 +51,19 @@ else:
             f"{LOGS}/kiss_icp_odometry/{{seq}}.log",
         benchmark:
             f"{BENCHMARKS}/kiss_icp_odometry/{{seq}}.tsv"
+        conda:
+            "../envs/qcsa.yaml"
         threads: 2
+        resources:
+            mem_mb=4000,
+            runtime=120,
         params:
             # What the result depends on (the script reads the whole source section from the config).
             stream=stream_settings(SOURCE),
+            # Sizes and modification times of the raw files (qcsa.io.registry.source_manifest): editing or
+            # replacing a scan or stamp file reruns KISS-ICP and everything after it.
+            raw_files=lambda wc: source_manifest(parse_source(SOURCE), wc.seq),
             code=code("kiss_icp_odometry.py"),
-        message:
-            "--- Running KISS-ICP on every scan of {wildcards.seq}."
         script:
             "../scripts/kiss_icp_odometry.py"
 
@@ -86,6 +78,12 @@ else:
             f"{LOGS}/import_sequence/{{seq}}.log",
         benchmark:
             f"{BENCHMARKS}/import_sequence/{{seq}}.tsv"
+        conda:
+            "../envs/qcsa.yaml"
+        threads: 1
+        resources:
+            mem_mb=4000,
+            runtime=60,
         params:
             source=SOURCE,
             odometry_format=lambda wc: (
@@ -97,7 +95,5 @@ else:
             # replacing a scan, stamp, calibration or pose file reruns the import and everything after it.
             raw_files=lambda wc: source_manifest(parse_source(SOURCE), wc.seq),
             code=code("import_sequence.py"),
-        message:
-            "--- Importing sequence {wildcards.seq} from {params.source[kind]}."
         script:
             "../scripts/import_sequence.py"

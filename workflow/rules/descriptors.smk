@@ -1,39 +1,11 @@
 # Global descriptors and score matrices (docs/architecture.md): training of the learned families, one
 # descriptor per keyframe, within- and cross-sequence score matrices.
 
-from qcsa.descriptors.registry import plugin_module, resolve_kind
-from qcsa.provenance import module_provenance
+# is_learned, descriptor_code, descriptor_threads and descriptor_weights are in common.smk.
 
 SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
-
-
-def is_learned(descriptor):
-    """Whether a configured family is a network with weights (qcsa.descriptors.learned)."""
-    return getattr(resolve_kind(config["descriptors"][descriptor]["kind"]), "learned", False)
-
-
-def descriptor_code(script_hash, descriptor):
-    """A rule's code param: ``script_hash`` (code() of its script), and for a plugin kind also its module's hash
-    or package version (qcsa.provenance.module_provenance), so editing a plugin reruns the jobs that run it."""
-    plugin = plugin_module(config["descriptors"][descriptor]["kind"])
-    return script_hash if plugin is None else f"{script_hash}+{module_provenance(plugin)}"
-
-
 EXTRACT_CODE = code("extract_descriptors.py")
 SCORE_CODE = code("score_matrix.py")
-
-
-def descriptor_threads(wildcards):
-    """A learned family's configured torch threads; 1 for the others (Snakemake caps it at --cores)."""
-    return config["descriptors"][wildcards.descriptor]["params"]["threads"] if is_learned(wildcards.descriptor) else 1
-
-
-def descriptor_weights(wildcards):
-    """{weights: checkpoint} of a learned family (the configured file, or the trained one if null); {} otherwise."""
-    if not is_learned(wildcards.descriptor):
-        return {}
-    weights = config["descriptors"][wildcards.descriptor]["params"]["weights"]
-    return {"weights": weights if weights is not None else f"{RESULTS}/models/{wildcards.descriptor}.pt"}
 
 
 rule train_descriptor:
@@ -44,18 +16,27 @@ rule train_descriptor:
     output:
         model=f"{RESULTS}/models/{{descriptor}}.pt",
         losses=f"{RESULTS}/models/{{descriptor}}.training.json",
-        figure=f"{RESULTS}/figures/training/{{descriptor}}.png",
+        figure=report(
+            f"{RESULTS}/figures/training/{{descriptor}}.png",
+            caption="../../report/training.rst",
+            category="Retrieval",
+            subcategory="{descriptor}",
+            labels={"item": "training loss"},
+        ),
     log:
         f"{LOGS}/train_descriptor/{{descriptor}}.log",
     benchmark:
         f"{BENCHMARKS}/train_descriptor/{{descriptor}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
     threads: descriptor_threads
+    resources:
+        mem_mb=2500,
+        runtime=40,
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         sequences=TRAINING_SEQUENCES,
         code=code("train_descriptor.py"),
-    message:
-        "--- Training {wildcards.descriptor} on {params.sequences}."
     script:
         "../scripts/train_descriptor.py"
 
@@ -73,12 +54,15 @@ rule extract_descriptors:
         f"{LOGS}/extract_descriptors/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/extract_descriptors/{{descriptor}}/{{seq}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
     threads: descriptor_threads
+    resources:
+        mem_mb=1800,
+        runtime=20,
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         code=lambda wc: descriptor_code(EXTRACT_CODE, wc.descriptor),
-    message:
-        "--- Extracting {wildcards.descriptor} descriptors of {wildcards.seq}."
     script:
         "../scripts/extract_descriptors.py"
 
@@ -94,13 +78,16 @@ rule score_matrix:
         f"{LOGS}/score_matrix/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/score_matrix/{{descriptor}}/{{seq}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
     threads: 2
+    resources:
+        mem_mb=score_matrix_mem_mb,
+        runtime=10,
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
         code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
-    message:
-        "--- Scoring {wildcards.descriptor} on {wildcards.seq}."
     script:
         "../scripts/score_matrix.py"
 
@@ -120,12 +107,15 @@ rule cross_score_matrix:
     wildcard_constraints:
         query_seq=SEQUENCE_NAMES,
         database_seq=SEQUENCE_NAMES,
+    conda:
+        "../envs/qcsa.yaml"
     threads: 2
+    resources:
+        mem_mb=score_matrix_mem_mb,
+        runtime=10,
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
         code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
-    message:
-        "--- Scoring {wildcards.descriptor} queries of {wildcards.query_seq} against {wildcards.database_seq}."
     script:
         "../scripts/score_matrix.py"

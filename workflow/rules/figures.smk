@@ -7,16 +7,28 @@ rule dataset_figures:
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
-        trajectories=f"{RESULTS}/figures/reference_trajectories.png",
-        world=f"{RESULTS}/figures/world_top_view.png",
+        trajectories=report(
+            f"{RESULTS}/figures/reference_trajectories.png",
+            caption="../../report/reference_trajectories.rst",
+            category="Dataset",
+            subcategory="Table",
+            labels={"item": "reference trajectories"},
+        ),
+        world=report(
+            f"{RESULTS}/figures/world_top_view.png",
+            caption="../../report/world_top_view.rst",
+            category="Dataset",
+            subcategory="Table",
+            labels={"item": "world top view"},
+        ),
     log:
         f"{LOGS}/dataset_figures.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         world=config["simulation"]["world"],
         code=code("dataset_figures.py"),
-    message:
-        "--- Drawing the dataset figures."
     script:
         "../scripts/dataset_figures.py"
 
@@ -27,15 +39,21 @@ rule score_distributions:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
     output:
-        f"{RESULTS}/figures/score_distributions/{{descriptor}}.png",
+        report(
+            f"{RESULTS}/figures/score_distributions/{{descriptor}}.png",
+            caption="../../report/score_distributions.rst",
+            category="Retrieval",
+            subcategory="{descriptor}",
+            labels={"item": "score distributions"},
+        ),
     log:
         f"{LOGS}/score_distributions/{{descriptor}}.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         min_cluster_gap=config["labels"]["hard_negative_min_cluster_gap"],
         code=code("score_distributions.py"),
-    message:
-        "--- Drawing the score distributions of {wildcards.descriptor}."
     script:
         "../scripts/score_distributions.py"
 
@@ -47,14 +65,20 @@ rule llr_figure:
             f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/fold-{{seq}}.npz", seq=SEQUENCES, allow_missing=True
         ),
     output:
-        f"{RESULTS}/figures/llr/{{descriptor}}.png",
+        report(
+            f"{RESULTS}/figures/llr/{{descriptor}}.png",
+            caption="../../report/llr.rst",
+            category="Calibration",
+            subcategory="{descriptor}",
+            labels={"item": "LLR maps"},
+        ),
     log:
         f"{LOGS}/llr_figure/{{descriptor}}.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         code=code("llr_figure.py"),
-    message:
-        "--- Drawing the LLR maps of {wildcards.descriptor}."
     script:
         "../scripts/llr_figure.py"
 
@@ -72,18 +96,31 @@ rule trajectory_figures:
             f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", descriptor=DESCRIPTORS, allow_missing=True
         ),
     output:
-        expand(f"{RESULTS}/figures/trajectories/{{policy}}/{{seq}}.png", seq=SEQUENCES, allow_missing=True),
+        [
+            report(
+                f"{RESULTS}/figures/trajectories/{{policy}}/{seq}.png",
+                caption="../../report/trajectories.rst",
+                category="Table I: loop admission",
+                subcategory="Trajectories {policy}",
+                labels={"item": "trajectories", "sequence": seq},
+            )
+            for seq in SEQUENCES
+        ],
     log:
         f"{LOGS}/trajectory_figures/{{policy}}.log",
     wildcard_constraints:
         policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
         labels=config["labels"],
         code=code("trajectory_figures.py"),
-    message:
-        "--- Drawing the {wildcards.policy} trajectories."
     script:
         "../scripts/trajectory_figures.py"
 

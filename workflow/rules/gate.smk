@@ -1,13 +1,10 @@
 # The shared G-ICP gate (docs/architecture.md): one job per (descriptor, sequence) registers the union of all
 # policies' proposals once. Registrations are cached outside the declared outputs (Snakemake deletes
-# those before re-running a job) in gate_cache/{descriptor}/{seq}/<key>.parquet, keyed by the
+# those before re-running a job) in <gate.cache_dir>/{descriptor}/{seq}/<key>.parquet, keyed by the
 # registration settings and the scans, so adding a policy registers only pairs never registered.
-# Needs common.smk (PROPOSAL_POLICIES).
-
-
-def gate_proposals(wildcards):
-    """Proposal tables of every policy for the job's descriptor (PROPOSAL_POLICIES read at DAG time)."""
-    return expand(f"{RESULTS}/proposals/{{policy}}/{wildcards.descriptor}.parquet", policy=PROPOSAL_POLICIES)
+# gate.cache_dir (config) is results/<dataset>/gate_cache by default and null for no cache; on a cluster it must
+# be on a filesystem every node shares (docs/cluster.md). --delete-all-output leaves it: it is not an output.
+# Needs common.smk (PROPOSAL_POLICIES, gate_proposals, gate_cache_dir, GATE_SETTINGS).
 
 
 rule gate:
@@ -22,12 +19,15 @@ rule gate:
         f"{LOGS}/gate/{{descriptor}}/{{seq}}.log",
     benchmark:
         f"{BENCHMARKS}/gate/{{descriptor}}/{{seq}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
     threads: 1
+    resources:
+        mem_mb=gate_mem_mb,
+        runtime=20,
     params:
-        gate=config["gate"],
-        cache_dir=lambda wc: f"{RESULTS}/gate_cache/{wc.descriptor}/{wc.seq}",
+        gate=GATE_SETTINGS,
+        cache_dir=gate_cache_dir,
         code=code("gate.py"),
-    message:
-        "--- Gating the {wildcards.descriptor} proposals of {wildcards.seq}."
     script:
         "../scripts/gate.py"

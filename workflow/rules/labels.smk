@@ -9,10 +9,14 @@ rule reference_labels:
         f"{RESULTS}/labels/{{seq}}.npz",
     log:
         f"{LOGS}/reference_labels/{{seq}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         labels=config["labels"],
         code=code("reference_labels.py"),
-    message:
-        "--- Computing reference labels of {wildcards.seq}."
     script:
         "../scripts/reference_labels.py"

@@ -25,6 +25,12 @@ rule pgo:
         f"{BENCHMARKS}/pgo/{{policy}}.tsv"
     wildcard_constraints:
         policy="[A-Za-z0-9][A-Za-z0-9_.-]*",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
@@ -32,8 +38,6 @@ rule pgo:
         labels=config["labels"],
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("pgo.py"),
-    message:
-        "--- Optimising the {wildcards.policy} pose graphs."
     script:
         "../scripts/pgo.py"
 
@@ -47,12 +51,12 @@ rule odometry_pgo:
         metrics=f"{RESULTS}/metrics/odometry.json",
     log:
         f"{LOGS}/odometry_pgo.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         pgo=config["pgo"],
         code=code("odometry_pgo.py"),
-    message:
-        "--- Optimising the odometry-only pose graphs."
     script:
         "../scripts/odometry_pgo.py"
 

@@ -22,12 +22,23 @@ rule runtime_table:
         qcsa_factors=expand(f"{RESULTS}/factors/qcsa/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
     output:
         tex=f"{PAPER_TABLES}/runtime.tex",
-        csv=f"{RESULTS}/tables/runtime.csv",
+        csv=report(
+            f"{RESULTS}/tables/runtime.csv",
+            caption="../../report/runtime.rst",
+            category="Runtime (Sec. V-F)",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/runtime_table.log",
     benchmark:
         f"{BENCHMARKS}/runtime_table.tsv"
+    conda:
+        "../envs/qcsa.yaml"
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
     params:
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
@@ -36,9 +47,7 @@ rule runtime_table:
             "delta", "directions", "representatives", "suppression_frames", horizon=HORIZONS[MAIN_HORIZON]
         ),
         labels=config["labels"],
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         code=code("runtime_table.py"),
-    message:
-        "--- Timing the online verifier stage (runtime table)."
     script:
         "../scripts/runtime_table.py"

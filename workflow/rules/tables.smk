@@ -10,16 +10,22 @@ rule dataset_table:
         scores=expand(f"{RESULTS}/scores/{config['aliasing']['descriptor']}/{{seq}}.npz", seq=SEQUENCES),
     output:
         tex=f"{PAPER_TABLES}/dataset.tex",
-        csv=f"{RESULTS}/tables/dataset.csv",
+        csv=report(
+            f"{RESULTS}/tables/dataset.csv",
+            caption="../../report/dataset.rst",
+            category="Dataset",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/dataset_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
         dataset=DATASET,
         aliasing=config["aliasing"],
         code=code("dataset_table.py"),
-    message:
-        "--- Writing the dataset table."
     script:
         "../scripts/dataset_table.py"
 
@@ -38,17 +44,23 @@ rule retrieval_table:
         ),
     output:
         tex=f"{PAPER_TABLES}/retrieval.tex",
-        csv=f"{RESULTS}/tables/retrieval.csv",
+        csv=report(
+            f"{RESULTS}/tables/retrieval.csv",
+            caption="../../report/retrieval.rst",
+            category="Retrieval",
+            subcategory="All descriptors",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/retrieval_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
         retrieval=config["retrieval"],
         aliasing={key: config["aliasing"][key] for key in ("revisit_radius_m", "wrong_far_m")},
         code=code("retrieval_table.py"),
-    message:
-        "--- Writing the retrieval table."
     script:
         "../scripts/retrieval_table.py"
 
@@ -63,18 +75,24 @@ rule lib_sparse_table:
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
         tex=f"{PAPER_TABLES}/lib_sparse.tex",
-        csv=f"{RESULTS}/tables/lib_sparse.csv",
+        csv=report(
+            f"{RESULTS}/tables/lib_sparse.csv",
+            caption="../../report/lib_sparse.rst",
+            category="Table I: loop admission",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/lib_sparse_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         policies=LIB_SPARSE_POLICIES,
         descriptors=DESCRIPTORS,
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         labels=config["labels"],
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("lib_sparse_table.py"),
-    message:
-        "--- Writing the loop-admission table (Table I)."
     script:
         "../scripts/lib_sparse_table.py"
 
@@ -90,18 +108,24 @@ rule icp_dependence_table:
         ),
     output:
         tex=f"{PAPER_TABLES}/icp_dependence.tex",
-        csv=f"{RESULTS}/tables/icp_dependence.csv",
+        csv=report(
+            f"{RESULTS}/tables/icp_dependence.csv",
+            caption="../../report/icp_dependence.rst",
+            category="Table II: ICP dependence",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/icp_dependence_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         policies=ICP_DEPENDENCE_POLICIES,
         descriptors=DESCRIPTORS,
-        gate=config["gate"],
+        gate=GATE_SETTINGS,
         labels=config["labels"],
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("icp_dependence_table.py"),
-    message:
-        "--- Writing the ICP-dependence audit (Table II)."
     script:
         "../scripts/icp_dependence_table.py"
 
@@ -114,16 +138,28 @@ rule qcs_sensitivity_table:
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
         tex=f"{PAPER_TABLES}/qcs_sensitivity.tex",
-        csv=f"{RESULTS}/tables/qcs_sensitivity.csv",
-        figure=f"{RESULTS}/figures/delta_sweep.png",
+        csv=report(
+            f"{RESULTS}/tables/qcs_sensitivity.csv",
+            caption="../../report/qcs_sensitivity.rst",
+            category="Table III: sensitivity",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
+        figure=report(
+            f"{RESULTS}/figures/delta_sweep.png",
+            caption="../../report/delta_sweep.rst",
+            category="Table III: sensitivity",
+            subcategory="Table",
+            labels={"item": "delta sweep"},
+        ),
     log:
         f"{LOGS}/qcs_sensitivity_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         rows=SENSITIVITY_ROWS,
         descriptors=DESCRIPTORS,
         code=code("qcs_sensitivity_table.py"),
-    message:
-        "--- Writing the QCSA sensitivity table (Table III)."
     script:
         "../scripts/qcs_sensitivity_table.py"
 
@@ -138,18 +174,30 @@ rule same_budget:
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
         tex=f"{PAPER_TABLES}/same_budget.tex",
-        csv=f"{RESULTS}/tables/same_budget.csv",
-        figure=f"{RESULTS}/figures/same_budget_ate_max.png",
+        csv=report(
+            f"{RESULTS}/tables/same_budget.csv",
+            caption="../../report/same_budget.rst",
+            category="Table IV: same budget",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
+        figure=report(
+            f"{RESULTS}/figures/same_budget_ate_max.png",
+            caption="../../report/same_budget_ate_max.rst",
+            category="Table IV: same budget",
+            subcategory="Table",
+            labels={"item": "worst ATE"},
+        ),
     log:
         f"{LOGS}/same_budget.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         policies=SAME_BUDGET_POLICIES,
         descriptors=DESCRIPTORS,
         delta=config["qcsa"]["delta"],
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("same_budget_table.py"),
-    message:
-        "--- Writing the same-budget comparison (Table IV)."
     script:
         "../scripts/same_budget_table.py"
 
@@ -162,17 +210,23 @@ rule qcs_ablation_table:
         qcsa=expand(f"{RESULTS}/metrics/qcsa/{{descriptor}}.json", descriptor=DESCRIPTORS),
     output:
         tex=f"{PAPER_TABLES}/qcs_ablation.tex",
-        csv=f"{RESULTS}/tables/qcs_ablation.csv",
+        csv=report(
+            f"{RESULTS}/tables/qcs_ablation.csv",
+            caption="../../report/qcs_ablation.rst",
+            category="Table V: LLR ablation",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
     log:
         f"{LOGS}/qcs_ablation_table.log",
+    conda:
+        "../envs/qcsa.yaml"
     params:
         stages=LLR_STAGES,
         descriptors=DESCRIPTORS,
         llr_tests=config["llr_tests"],
         qcsa=qcsa_settings("delta"),
         code=code("qcs_ablation_table.py"),
-    message:
-        "--- Writing the LLR ablation table (Table V)."
     script:
         "../scripts/qcs_ablation_table.py"
 

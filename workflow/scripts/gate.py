@@ -16,7 +16,10 @@ config = GateConfig.model_validate(params.gate)
 sequence = load_sequence(Path(snakemake.input.keyframes).parent)
 proposals = [read_proposals(path) for path in snakemake.input.proposals]
 pairs, init_yaw = gate_requests(proposals, wildcards.seq)
-cache = Path(params.cache_dir) / f"{cache_key(scans_digest(snakemake.input.scans), config)}.parquet"
+cache = (
+    None if params.cache_dir is None
+    else Path(params.cache_dir) / f"{cache_key(scans_digest(snakemake.input.scans), config)}.parquet"
+)  # fmt: skip
 log.info(
     "%d unique pairs proposed by %d policies; %s voxel %g m, correspondence %g m, %d iterations; cache %s",
     len(pairs), len(proposals), config.backend, config.voxel_m, config.max_correspondence_m,

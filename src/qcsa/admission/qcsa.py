@@ -58,13 +58,22 @@ def representative_table(
     Rows are ordered by anchor, then by ``roles``.
     """
     paths, best = query_segments(score_file, llr_map, directions=directions, horizon=horizon)
+    return segment_representatives(score_file, paths, best, roles)
+
+
+def segment_representatives(
+    score_file: ScoreFile, paths: SegmentPaths, best: BestSegments, roles: list[str], database_offset: int = 0
+) -> pd.DataFrame:
+    """:func:`representative_table` of given paths and best segments (whose indices ``score_file`` scores):
+    ``segment_id`` is the path row of the anchor, ``t`` the database index plus ``database_offset`` (a
+    cross-sequence pair's database scan follows the query scans in the gate's scan store)."""
     reps = best.representatives(paths, roles)
     q, t = reps["q"], reps["t"]
     table = pd.DataFrame(
         {
             "seq": score_file.query_seq,
             "q": q,
-            "t": t,
+            "t": t + database_offset,
             "rank": reps["rank"] + 1,
             "score": score_file.scores[q, t].astype(np.float64),
             "yaw": score_file.yaw[q, t].astype(np.float64),
@@ -195,16 +204,33 @@ def suppressed_insertion(
     anchor = np.asarray(anchor, dtype=np.int64)
     if (np.diff(anchor) < 0).any():
         raise ValueError("representative pairs must be ordered by anchor query")
-    keys = np.sort(np.asarray(cluster_pair, dtype=np.int64), axis=1)
     evaluated = np.zeros(len(anchor), dtype=bool)
     inserted = np.zeros(len(anchor), dtype=bool)
-    last_insert: dict[tuple[int, int], int] = {}
-    for r, (a, key) in enumerate(zip(anchor.tolist(), map(tuple, keys.tolist()))):
-        previous = last_insert.get(key)
-        if previous is not None and a - previous <= suppression_frames:
+    suppression = Suppression(suppression_frames)
+    for r, (a, pair) in enumerate(zip(anchor.tolist(), np.asarray(cluster_pair, dtype=np.int64).tolist())):
+        if suppression.suppresses(a, pair):
             continue
         evaluated[r] = True
         if accepts[r]:
             inserted[r] = True
-            last_insert[key] = a
+            suppression.record(a, pair)
     return evaluated, inserted
+
+
+class Suppression:
+    """The state of :func:`suppressed_insertion` between pairs: the last anchor query at which a factor was
+    inserted on each unordered motion-cluster pair (the streaming admitter, :mod:`qcsa.online`, steps it
+    one pair at a time)."""
+
+    def __init__(self, suppression_frames: int):
+        self.suppression_frames = suppression_frames
+        self._last_insert: dict[tuple[int, int], int] = {}
+
+    def suppresses(self, anchor: int, cluster_pair: list[int] | tuple[int, int]) -> bool:
+        """Whether a pair of this anchor and (c_q, c_t) is suppressed: neither evaluated nor inserted."""
+        previous = self._last_insert.get((min(cluster_pair), max(cluster_pair)))
+        return previous is not None and anchor - previous <= self.suppression_frames
+
+    def record(self, anchor: int, cluster_pair: list[int] | tuple[int, int]) -> None:
+        """Note a factor inserted at ``anchor`` on (c_q, c_t)."""
+        self._last_insert[(min(cluster_pair), max(cluster_pair))] = anchor

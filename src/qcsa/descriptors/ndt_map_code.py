@@ -83,20 +83,16 @@ class NdtMapCode(Descriptor):
         """
         xyz = as_points(points)
         xyz[:, 2] += self.height_offset_m
-        voxel_of_point = np.floor(xyz / self.cell_m).astype(np.int64)
-        # Lexicographic (z, y, x) order of the voxel index = PCL's leaf-index order.
-        voxels, inverse, counts = np.unique(
-            voxel_of_point[:, ::-1], axis=0, return_inverse=True, return_counts=True
-        )
-        inverse = inverse.ravel()
-        sums = np.stack([np.bincount(inverse, weights=xyz[:, i], minlength=len(voxels)) for i in range(3)], 1)
+        inverse, counts = voxel_groups(xyz, self.cell_m)
+        voxels = len(counts)
+        coordinates = np.ascontiguousarray(xyz.T)
+        sums = np.stack([np.bincount(inverse, weights=axis, minlength=voxels) for axis in coordinates], 1)
         means = sums / counts[:, None]
-        centred = xyz - means[inverse]
-        outer = centred[:, :, None] * centred[:, None, :]
-        population = np.stack(
-            [np.bincount(inverse, weights=outer[:, i, j], minlength=len(voxels)) for i in range(3) for j in range(3)],
-            axis=1,
-        ).reshape(-1, 3, 3) / counts[:, None, None]
+        centred = coordinates - means[inverse].T
+        population = np.empty((voxels, 3, 3))
+        for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
+            population[:, i, j] = np.bincount(inverse, weights=centred[i] * centred[j], minlength=voxels) / counts
+            population[:, j, i] = population[:, i, j]
         enough = counts >= self.min_points
         covariance = population[enough] * ((counts[enough] - 1.0) / counts[enough])[:, None, None]
         eigenvalues = np.linalg.eigvalsh(covariance)
@@ -171,6 +167,21 @@ class NdtMapCode(Descriptor):
             if distance < best:
                 best, best_shift = distance, s
         return float(max(best, 0.0)), float(shift_to_yaw(best_shift, self.sectors))
+
+
+def voxel_groups(points: np.ndarray, size_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Voxel of each of the (n, 3) ``points`` (an index into the occupied voxels) and the points per voxel.
+
+    Voxels of ``size_m`` metres are aligned to the integer grid (floor(p / size_m)) and
+    numbered in lexicographic order of their (z, y, x) index, PCL's leaf-index order,
+    through one packed int64 key per point (one 1-D sort instead of sorting index rows).
+    """
+    index = np.floor(points.T / size_m).astype(np.int64)
+    index -= index.min(axis=1, keepdims=True, initial=0)
+    span = index.max(axis=1, initial=0) + 1
+    key = (index[2] * span[1] + index[1]) * span[0] + index[0]
+    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    return inverse, counts
 
 
 def _dominant_shape(bins: np.ndarray, shape_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,8 +17,9 @@ feat / occ), re-implemented for the CPU (the official BEV code needs CUDA):
   normalised coordinates: change of curvature l3 / sum(l), omnivariance
   (l1 l2 l3)^(1/3) / sum(l), eigen-entropy -sum(e ln e) with e = l / sum(l),
   2-D eigen ratio of the xy covariance, maximum height difference and height
-  variance (population covariances, l1 >= l2 >= l3).
-* Sinogram: own vectorised Radon transform (a fixed sparse operator), ``angles``
+  variance (population covariances, l1 >= l2 >= l3, eigenvalues in closed form).
+* Sinogram: own vectorised Radon transform (a fixed sparse operator, applied
+  to the occupied BEV cells only: the others are 0), ``angles``
   projections over 360 degrees without the endpoint (the official CPU path;
   the GPU path's linspace(0, 2 pi) includes it), ``cells`` detector bins of one
   cell, each pixel centre inside the inscribed circle splatted linearly onto
@@ -60,6 +61,7 @@ from scipy.spatial import cKDTree
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
 from qcsa.descriptors.correlation import chunks, correlate, rows_per_block, shift_to_yaw, spectra
+from qcsa.descriptors.ndt_map_code import voxel_groups
 
 #: LPD-Net features kept by RING++ (indices 0, 1, 3, 10, 11, 12 of the 13).
 FEATURES = (
@@ -114,36 +116,37 @@ class RingPP(Descriptor):
             & (height > self.ground_m)
             & (height < self.max_height_m)
         )
-        kept = np.column_stack([xyz[keep, :2], height[keep]])
+        kept = np.stack([xyz[keep, 0], xyz[keep, 1], height[keep]])  # (3, n), metres
         if self.voxel_m > 0:
-            _, inverse, counts = np.unique(
-                np.floor(kept / self.voxel_m).astype(np.int64), axis=0, return_inverse=True, return_counts=True
-            )
-            inverse = inverse.ravel()
-            kept = np.stack([np.bincount(inverse, weights=kept[:, i]) for i in range(3)], 1) / counts[:, None]
+            inverse, counts = voxel_groups(kept.T, self.voxel_m)
+            kept = np.stack([np.bincount(inverse, weights=axis) for axis in kept]) / counts
         else:
-            kept = np.unique(kept, axis=0)
-        return kept / np.array([self.range_m, self.range_m, self.max_height_m])
+            kept = np.unique(kept.T, axis=0).T
+        return (kept / np.array([[self.range_m], [self.range_m], [self.max_height_m]])).T
 
-    def bev_image(self, points: np.ndarray) -> np.ndarray:
-        """(C, cells, cells) BEV of one scan: occupancy or per-cell maxima of the six point features."""
+    def bev_cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The occupied BEV cells of one scan (sorted flat indices row * cells + column) and their (m, C) values.
+
+        Values: occupancy 1, or per cell the maxima of the six point features
+        (cells start at 0, so a negative maximum would read 0); every other cell is 0.
+        """
         normalised = self.normalised_points(points)
         row = np.clip(np.floor((normalised[:, 0] + 1.0) * 0.5 * self.cells), 0, self.cells - 1).astype(np.int64)
         col = np.clip(np.floor((normalised[:, 1] + 1.0) * 0.5 * self.cells), 0, self.cells - 1).astype(np.int64)
         cell = row * self.cells + col
-        image = np.zeros((self.channels, self.cells * self.cells))
-        if self.bev == "occupancy":
-            image[0, cell] = 1.0
-        elif len(normalised):
-            features = point_features(normalised, self.neighbours)
-            for channel in range(self.channels):
-                np.maximum.at(image[channel], cell, features[:, channel])
-        return image.reshape(self.channels, self.cells, self.cells)
+        if self.bev == "occupancy" or not len(normalised):
+            occupied = np.unique(cell)
+            return occupied, np.ones((len(occupied), self.channels))
+        order = np.argsort(cell, kind="stable")
+        cell = cell[order]
+        starts = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
+        features = point_features(normalised, self.neighbours)[order]
+        return cell[starts], np.maximum(np.maximum.reduceat(features, starts, axis=0), 0.0)
 
     def compute(self, points: np.ndarray) -> np.ndarray:
         """float32 (C, angles / 2, cells / 2 + 2): TIRING half-map and the projection moments."""
-        image = self.bev_image(points).reshape(self.channels, -1)
-        sinogram = (self.radon @ image.T).T.reshape(self.channels, self.half_angles, self.cells)
+        occupied, values = self.bev_cells(points)
+        sinogram = (self.radon[:, occupied] @ values).T.reshape(self.channels, self.half_angles, self.cells)
         tiring = np.abs(np.fft.rfft(sinogram, axis=-1))
         moment = sinogram @ self.detector
         return np.concatenate([tiring, moment[..., None]], axis=-1).astype(np.float32)
@@ -208,34 +211,70 @@ class RingPP(Descriptor):
 
 
 def point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
-    """(n, 6) LPD-Net features (``FEATURES`` order) of each point's ``neighbours`` nearest points (itself included)."""
+    """(n, 6) LPD-Net features (``FEATURES`` order) of each point's ``neighbours`` nearest points (itself included).
+
+    ``points`` (n, 3) in the normalised coordinates; population covariances of each neighbourhood.
+    """
     k = min(neighbours, len(points))
-    _, index = cKDTree(points).query(points, k=k)
-    index = np.asarray(index).reshape(len(points), k)
-    hood = points[index]
-    centred = hood - hood.mean(axis=1, keepdims=True)
-    covariance = np.einsum("nki,nkj->nij", centred, centred) / k
-    eigen = np.linalg.eigvalsh(covariance)[:, ::-1].clip(min=0.0)
+    # An unbalanced tree with larger leaves finds the same neighbours 15-20 % faster on library scans.
+    tree = cKDTree(points, leafsize=24, balanced_tree=False, compact_nodes=False)
+    index = np.asarray(tree.query(points, k=k)[1]).reshape(len(points), k)
+    hood = [np.ascontiguousarray(points[:, axis])[index] for axis in range(3)]  # 3 x (n, k)
+    centred = [axis - axis.mean(axis=1, keepdims=True) for axis in hood]
+    covariance = np.empty((len(points), 3, 3))
+    for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
+        covariance[:, i, j] = covariance[:, j, i] = (centred[i] * centred[j]).sum(axis=1) / k
+    eigen = _symmetric_eigenvalues(covariance).clip(min=0.0)
     total = eigen.sum(axis=1)
     safe_total = np.where(total > 0, total, 1.0)
     share = eigen / safe_total[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         entropy = -np.where(share > 0, share * np.log(share), 0.0).sum(axis=1)
-    planar = np.linalg.eigvalsh(covariance[:, :2, :2]).clip(min=0.0)
     features = np.column_stack(
         [
             eigen[:, 2] / safe_total,
             np.cbrt(eigen.prod(axis=1)) / safe_total,
             entropy,
-            np.where(planar[:, 1] > 0, planar[:, 0] / np.where(planar[:, 1] > 0, planar[:, 1], 1.0), 0.0),
-            hood[:, :, 2].max(axis=1) - hood[:, :, 2].min(axis=1),
-            hood[:, :, 2].var(axis=1),
+            _eigen_ratio_2d(covariance[:, 0, 0], covariance[:, 0, 1], covariance[:, 1, 1]),
+            hood[2].max(axis=1) - hood[2].min(axis=1),
+            covariance[:, 2, 2],
         ]
     )
     return np.where(total[:, None] > 0, features, 0.0)
 
 
-def _radon_operator(cells: int, angles: int) -> tuple[sparse.csr_matrix, np.ndarray]:
+def _symmetric_eigenvalues(matrices: np.ndarray) -> np.ndarray:
+    """(n, 3) eigenvalues, descending, of (n, 3, 3) symmetric matrices in closed form (trigonometric solution).
+
+    With q = trace / 3, p = sqrt(|A - q I|_F^2 / 6) and r = det((A - q I) / p) / 2 in [-1, 1],
+    the eigenvalues are q + 2 p cos(arccos(r) / 3 + 2 pi j / 3), j = 0, 2, 1 in descending order.
+    Absolute error about 1e-16 |A| (1e-8 |A| when two eigenvalues nearly coincide), against
+    a LAPACK call per matrix that costs more than the rest of the point features.
+    """
+    xx, yy, hh = matrices[:, 0, 0], matrices[:, 1, 1], matrices[:, 2, 2]
+    xy, xh, yh = matrices[:, 0, 1], matrices[:, 0, 2], matrices[:, 1, 2]
+    q = (xx + yy + hh) / 3.0
+    a, b, c = xx - q, yy - q, hh - q
+    p = np.sqrt((a * a + b * b + c * c + 2.0 * (xy * xy + xh * xh + yh * yh)) / 6.0)
+    determinant = a * b * c + 2.0 * xy * xh * yh - a * yh * yh - b * xh * xh - c * xy * xy
+    safe_p = np.where(p > 0, p, 1.0)
+    r = np.clip(0.5 * determinant / safe_p**3, -1.0, 1.0)
+    phi = np.arccos(r) / 3.0
+    largest = q + 2.0 * p * np.cos(phi)
+    smallest = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return np.column_stack([largest, 3.0 * q - largest - smallest, smallest])
+
+
+def _eigen_ratio_2d(xx: np.ndarray, xy: np.ndarray, yy: np.ndarray) -> np.ndarray:
+    """Smaller over larger eigenvalue of each 2-D covariance [[xx, xy], [xy, yy]] (0 when the larger is 0)."""
+    half_trace = 0.5 * (xx + yy)
+    radius = np.hypot(0.5 * (xx - yy), xy)
+    larger = half_trace + radius
+    smaller = np.clip(half_trace - radius, 0.0, None)
+    return np.where(larger > 0, smaller / np.where(larger > 0, larger, 1.0), 0.0)
+
+
+def _radon_operator(cells: int, angles: int) -> tuple[sparse.csc_matrix, np.ndarray]:
     """Sparse (angles / 2 * cells, cells**2) Radon operator for angles in [0, 180) and the detector positions.
 
     Pixel (i, j) has centre (x, y) = (i + 0.5 - cells / 2, j + 0.5 - cells / 2)
@@ -260,7 +299,7 @@ def _radon_operator(cells: int, angles: int) -> tuple[sparse.csr_matrix, np.ndar
         rows.append((angle_index * cells + bin_index)[ok])
         cols.append(np.broadcast_to(inside[None, :], bin_index.shape)[ok])
         weights.append(weight[ok])
-    operator = sparse.csr_matrix(
+    operator = sparse.csc_matrix(
         (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
         shape=(angles // 2 * cells, cells * cells),
     )

@@ -2,7 +2,8 @@
 
 Snakemake deletes a job's declared outputs before it re-runs the job, so the
 registrations live in a cache file that is not a declared output:
-``gate_cache/{descriptor}/{seq}/{key}.parquet``. The key is a short hash of
+``<gate.cache_dir>/{descriptor}/{seq}/{key}.parquet`` (``results/<dataset>/gate_cache`` by default; no cache when
+``gate.cache_dir`` is null, and then every requested pair is registered). The key is a short hash of
 the registration settings (:func:`qcsa.gate.table.registration_settings`) and
 of the sequence's scan files, so a cache is never reused for other scans or
 settings, and switching a setting back finds its old cache again. The gate
@@ -148,7 +149,7 @@ class GateRun:
 
 
 def run_gate(
-    cache_path: str | Path,
+    cache_path: str | Path | None,
     scans: ScanStore,
     pairs: np.ndarray,
     init_yaw: np.ndarray,
@@ -159,13 +160,13 @@ def run_gate(
 ) -> GateRun:
     """Register the requested pairs not yet in the cache at ``cache_path``, update it, return the requested rows.
 
-    ``pairs`` (M, 2) must be unique, as :func:`gate_requests` returns them, with (M,) initial yaws.
+    ``pairs`` (M, 2) must be unique, as :func:`gate_requests` returns them, with (M,) initial yaws. With
+    ``cache_path`` None there is no cache: every requested pair is registered and nothing is kept.
     """
-    cache_path = Path(cache_path)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if len(np.unique(pairs, axis=0)) != len(pairs):
         raise ValueError("the requested pairs must be unique")
-    existing = read_cache(cache_path)
+    existing = None if cache_path is None else read_cache(Path(cache_path))
     n_stale = 0
     if existing is not None and len(pairs):
         requested = pd.DataFrame({"q": pairs[:, 0], "t": pairs[:, 1], "yaw": init_yaw})
@@ -176,6 +177,7 @@ def run_gate(
     table, n_registered = update_gate_table(
         existing, scans, pairs, init_yaw, config, num_threads=num_threads, progress=progress
     )
-    write_gate_table(table, cache_path)
+    if cache_path is not None:
+        write_gate_table(table, cache_path)
     requested_rows = lookup(table, pairs).sort_values(["q", "t"], ignore_index=True)
     return GateRun(requested_rows, len(pairs), n_registered, len(pairs) - n_registered, n_stale, len(table))

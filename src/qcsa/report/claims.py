@@ -11,7 +11,7 @@ and the odometry row), II ``icp_dependence`` (one row per policy, gate off/on), 
 (``param``/``value`` rows), IV ``same_budget`` (one row per policy), V ``qcs_ablation`` (one row per
 stage), the runtime section ``runtime`` (the Aggregate row per policy, ``top1`` and ``qcsa``: ``gicp_q`` on
 the timed sequence and ``verifier_ms_q``, the expected online verifier cost per query, ms). Table VI
-(``helipr_fixed``) has no writer yet; its checks expect one row per ``policy``, ``top1_same_acc``,
+(``helipr_fixed``) the Aggregate row (over families and evaluations) per ``policy``, ``top1_same_acc``,
 ``llr_hardneg`` and ``qcsa``, with columns ``acc, fp, P, FA_1k, hn_acc``.
 """
 
@@ -39,6 +39,7 @@ TABLE_SOURCES = {
     "VI": "helipr_fixed",
     "runtime": "runtime",
     "III-D": "calibration_validity",
+    "robust": "robust_backends",
 }
 NOT_BUILT = "table not built"
 AGGREGATE = "Aggregate"
@@ -268,7 +269,7 @@ def _stage_label(row: pd.Series) -> str:
 
 
 def _same_count_precision(table: pd.DataFrame) -> Outcome:
-    qcsa, matched = _policy(QCSA)(table), _policy("top1_same_acc")(table)
+    qcsa, matched = _aggregate(QCSA)(table), _aggregate("top1_same_acc")(table)
     ours = f"{qcsa['P']:.3f} vs {matched['P']:.3f} at {qcsa['acc']:.0f} vs {matched['acc']:.0f} accepted"
     holds = qcsa["P"] > matched["P"] and qcsa["acc"] == matched["acc"]
     return _verdict(ours, holds, qcsa["P"], matched["P"], qcsa["acc"], matched["acc"])
@@ -341,11 +342,11 @@ CLAIMS = (
     Claim("VI", "QCSA's P is above Top1@same-Acc's at the same accepted count", "0.896 vs 0.865 at 1037 vs 1037 "
           "accepted", _same_count_precision),
     Claim("VI", "QCSA's FA/1k is below Top1@same-Acc's", "63.5 vs 82.3",
-          _compare(_policy(QCSA), _policy("top1_same_acc"), "FA_1k", "{:.1f}", operator.lt)),
+          _compare(_aggregate(QCSA), _aggregate("top1_same_acc"), "FA_1k", "{:.1f}", operator.lt)),
     Claim("VI", "QCSA accepts fewer false pairs than HardNeg LLR Test", "108 vs 491",
-          _compare(_policy(QCSA), _policy("llr_hardneg"), "fp", "{:.0f}", operator.lt)),
+          _compare(_aggregate(QCSA), _aggregate("llr_hardneg"), "fp", "{:.0f}", operator.lt)),
     Claim("VI", "QCSA's HN-acc is below HardNeg LLR Test's", "0.029 vs 0.046",
-          _compare(_policy(QCSA), _policy("llr_hardneg"), "hn_acc", "{:.3f}", operator.lt)),
+          _compare(_aggregate(QCSA), _aggregate("llr_hardneg"), "hn_acc", "{:.3f}", operator.lt)),
     Claim("runtime", "QCSA's expected online verifier cost per query is below Top1+G-ICP's", "164.6 vs 224.2 ms/q",
           _compare(_aggregate(QCSA), _aggregate("top1"), "verifier_ms_q", "{:.1f}", operator.lt, " ms/q")),
     Claim("runtime", "On the aliasing-heavy sequence QCSA runs G-ICP on fewer than one candidate per query", "0.723",
@@ -374,6 +375,44 @@ def _folds_within_band(table: pd.DataFrame) -> Outcome:
     low, high = rows["empirical"].min(), rows["empirical"].max()
     ours = f"{share:.0%} of {len(rows)} inside; empirical {low:.3f} to {high:.3f}"
     return _verdict(ours, share >= 0.9, share)
+
+
+def robust_backend_findings() -> tuple[Claim, ...]:
+    """Findings of the robust-back-end study (``robust_backends``: one row per ``policy`` and ``backend``)."""
+
+    def backend(policy: str, name: str) -> Selector:
+        return lambda table: _row(table, policy=policy, backend=name)
+
+    def at_least(selector: Selector, column: str, bound: float) -> Check:
+        def check(table: pd.DataFrame) -> Outcome:
+            value = selector(table)[column]
+            return _verdict(f"{value:.3f}", value >= bound, value)
+
+        return check
+
+    def qcsa_vs_best_top1(table: pd.DataFrame) -> Outcome:
+        own, top1 = backend(QCSA, "gaussian")(table), table[table["policy"] == "top1"]
+        if top1["ate_max"].isna().all():
+            raise MissingRow("no top1 rows with an ATE")
+        best = top1.loc[top1["ate_max"].idxmin()]
+        ours = f"{own['ate_max']:.3f} vs {best['ate_max']:.3f} m ({best['backend']})"
+        return _verdict(ours, own["ate_max"] <= best["ate_max"], own["ate_max"], best["ate_max"])
+
+    return (
+        Claim("robust", "A robust back end does not replace admission: QCSA + Gaussian worst ATE <= Top1+G-ICP + "
+              "GNC-TLS worst ATE", "not reported",
+              _compare(backend(QCSA, "gaussian"), backend("top1", "gnc_tls"), "ate_max", "{:.3f}", operator.le, " m")),
+        Claim("robust", "QCSA + Gaussian worst ATE <= Top1+G-ICP's under its best back end (lowest worst ATE of "
+              "the studied back ends; ours names it)", "not reported", qcsa_vs_best_top1),
+        Claim("robust", "GNC-TLS helps Top1+G-ICP: Top1 + GNC-TLS worst ATE <= Top1 + Gaussian worst ATE",
+              "not reported",
+              _compare(backend("top1", "gnc_tls"), backend("top1", "gaussian"), "ate_max", "{:.3f}", operator.le,
+                       " m")),
+        Claim("robust", "GNC-TLS rejects at least half of Top1+G-ICP's harmful factors (share rejected)",
+              "not reported", at_least(backend("top1", "gnc_tls"), "harmful_rejected_share", 0.5)),
+        Claim("robust", "PCM keeps at least 90% of QCSA's true factors (share kept)", "not reported",
+              at_least(backend(QCSA, "pcm"), "true_kept_share", 0.9)),
+    )  # fmt: skip
 
 
 #: Findings beyond the paper's claims, from the diagnostics (the paper reports none of these numbers).

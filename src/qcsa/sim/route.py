@@ -1,7 +1,7 @@
 """Robot routes through the library: a random walk on the drive graph, smoothed and time-stamped.
 
-A route is drawn in four steps, from three generators spawned from
-``SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,))`` (walk, offset, speed):
+A route is drawn in five steps, from four generators spawned from
+``SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,))`` (walk, offset, speed, heading):
 
 1. **Walk.** Start at a random node and move edge by edge without U-turns.
    While wandering, each junction first offers, with probability
@@ -29,6 +29,10 @@ A route is drawn in four steps, from three generators spawned from
 4. **Speed.** ``speed_mps * (1 + speed_variation * u(s))`` with u a smooth
    random profile (Gaussian sigma ``speed_correlation_m``) scaled to max |u| = 1;
    stamps integrate ds / v from 0 s.
+5. **Heading.** The sensor's yaw is the direction of travel plus, when
+   ``heading_jitter_sigma_deg`` > 0, a smooth random angle made like the lateral
+   offset (Gaussian sigma ``heading_jitter_correlation_m``, standard deviation
+   ``heading_jitter_sigma_deg``): the robot wobbles around the lane direction.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from qcsa.config import RouteConfig, RouteSpec
-from qcsa.poses import path_length, yaw_to_quaternion
+from qcsa.poses import path_length, wrap_angle, yaw_to_quaternion
 from qcsa.sim.world import DriveGraph
 
 #: Spawn key of the route's random stream under the sequence seed (see qcsa.sim.generate).
@@ -190,7 +194,8 @@ def _heading(points: np.ndarray) -> np.ndarray:
 
 def draw_route(graph: DriveGraph, spec: RouteSpec, cfg: RouteConfig, mount_height_m: float) -> Route:
     """The route of ``spec.length_m`` metres for ``spec.seed`` on ``graph`` (see the module docstring)."""
-    walk_seed, offset_seed, speed_seed = np.random.SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,)).spawn(3)
+    streams = np.random.SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,)).spawn(4)
+    walk_seed, offset_seed, speed_seed, heading_seed = streams
     spacing = cfg.sample_spacing_m
     window = max(1, int(round(cfg.corner_smoothing_m / spacing)))
     steps = walk(graph, cfg, np.random.default_rng(walk_seed))
@@ -214,4 +219,8 @@ def draw_route(graph: DriveGraph, spec: RouteSpec, cfg: RouteConfig, mount_heigh
     speed = cfg.speed_mps * (1.0 + cfg.speed_variation * profile / np.abs(profile).max())
     step = np.diff(path_length(xy))
     stamps = np.concatenate([[0.0], np.cumsum(step / (0.5 * (speed[1:] + speed[:-1])))])
-    return Route(np.column_stack([xy, _heading(xy)]), stamps, mount_height_m)
+    yaw = _heading(xy)
+    if cfg.heading_jitter_sigma_deg > 0:
+        jitter = _smooth_noise(len(xy), cfg.heading_jitter_correlation_m / spacing, np.random.default_rng(heading_seed))
+        yaw = wrap_angle(yaw + np.deg2rad(cfg.heading_jitter_sigma_deg) * jitter)
+    return Route(np.column_stack([xy, yaw]), stamps, mount_height_m)

@@ -17,6 +17,12 @@ between them; books fill the bays in runs, and fixtures hang from the ceiling
 at irregular positions (above every shelf, so the drive lines stay free). The
 robot drives on the lane lines of the drive graph: aisle centres and corridor
 centres; graph nodes are their intersections.
+
+What differs between sequences of the same world is drawn from each sequence's
+own generator (see :mod:`qcsa.sim.generate`): :func:`changed_world` removes book
+runs, pushes others in or pulls them out and moves objects (``cfg.changes``);
+:func:`dynamic_boxes` places people and carts beside the drive lanes
+(``cfg.dynamic``), cast together with the world's mesh.
 """
 
 from __future__ import annotations
@@ -84,13 +90,16 @@ class LibraryWorld:
 
     ``extent`` is (Lx, Ly, ceiling height). The room shell (floor, walls and
     ceiling) is the faces of the box ``[0, Lx] x [0, Ly] x [0, ceiling]``; it is
-    part of :meth:`mesh` but not of ``boxes``.
+    part of :meth:`mesh` but not of ``boxes``. ``group`` (K,) int64 names the
+    item a box belongs to within its category: the book run of a book, the
+    placed item (object, landmark, wall feature) of its boxes; -1 for the rest.
     """
 
     boxes: np.ndarray
     category: np.ndarray
     extent: np.ndarray
     graph: DriveGraph
+    group: np.ndarray
 
     def footprints(self) -> tuple[np.ndarray, np.ndarray]:
         """Top view: (K, 4) xmin, ymin, xmax, ymax per box and (K,) category names."""
@@ -162,25 +171,25 @@ def build_library_world(cfg: WorldConfig) -> LibraryWorld:
     layout = _Layout.from_config(cfg)
     graph = drive_graph(cfg)
     heights = _unit_heights(cfg, layout, rng)
+    shelving = _shelving(cfg, layout, heights)
     parts = [
-        _shelving(cfg, layout, heights),
+        (*shelving, np.full(len(shelving[0]), -1)),
         _books(cfg, layout, heights, rng),
-        _top_items(cfg, layout, heights, rng),
-        _ceiling_fixtures(cfg, layout, rng),
+        (*_top_items(cfg, layout, heights, rng), np.full(len(layout.row_y0) * cfg.top_items_per_row, -1)),
+        (*_ceiling_fixtures(cfg, layout, rng), np.full(cfg.n_ceiling_fixtures, -1)),
     ]
     occupied = layout.unit_footprints(cfg.bay_width_m)
     lanes = graph.segments()
     for name, placer in (("wall_feature", _wall_features), ("landmark", _landmarks), ("object", _objects)):
-        boxes, footprints = placer(cfg, layout, lanes, occupied, rng)
-        parts.append((boxes, np.full(len(boxes), _CATEGORY[name], dtype=np.uint8)))
+        boxes, footprints, owner = placer(cfg, layout, lanes, occupied, rng)
+        parts.append((boxes, np.full(len(boxes), _CATEGORY[name], dtype=np.uint8), owner))
         occupied = np.vstack([occupied, footprints])
-    boxes = np.vstack([p[0] for p in parts])
-    category = np.concatenate([p[1] for p in parts])
     return LibraryWorld(
-        boxes=boxes,
-        category=category,
+        boxes=np.vstack([p[0] for p in parts]),
+        category=np.concatenate([p[1] for p in parts]),
         extent=np.array([layout.size_x, layout.size_y, cfg.ceiling_m]),
         graph=graph,
+        group=np.concatenate([p[2] for p in parts]).astype(np.int64),
     )
 
 
@@ -252,8 +261,9 @@ def _shelving(cfg: WorldConfig, layout: _Layout, heights: np.ndarray) -> tuple[n
 
 def _books(
     cfg: WorldConfig, layout: _Layout, heights: np.ndarray, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """Books on every level of every bay face, copied from random templates with dropout, gaps and setback.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Books on every level of every bay face, copied from random templates with dropout, gaps and setback:
+    (boxes, categories, run id of each book, unique over the world).
 
     A template fills one bay face (all levels) left to right with books of random
     width. Consecutive books form runs (a series or a subject section) of
@@ -326,7 +336,9 @@ def _books(
     books = np.stack(
         [x0, np.minimum(ya, yb), z0, x0 + width, np.maximum(ya, yb), z1], axis=-1
     )[keep]
-    return books, np.full(len(books), _CATEGORY["book"], dtype=np.uint8)
+    face_level = np.arange(n_faces)[:, None, None] * levels + np.arange(levels)[None, :, None]
+    run_id = (face_level * (slots + 1) + run[template])[keep]
+    return books, np.full(len(books), _CATEGORY["book"], dtype=np.uint8), run_id
 
 
 def _top_items(
@@ -433,8 +445,8 @@ def _random_footprints(
 
 def _wall_features(
     cfg: WorldConfig, layout: _Layout, lanes: np.ndarray, occupied: np.ndarray, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """Boxes standing against the four walls: (boxes, footprints)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes standing against the four walls: (boxes, footprints, feature index of each box)."""
 
     def draw(n: int) -> np.ndarray:
         wall = rng.integers(4, size=n)  # 0: y = 0, 1: y = Ly, 2: x = 0, 3: x = Lx
@@ -451,23 +463,23 @@ def _wall_features(
 
     footprints = _place(cfg.wall_features, draw, layout, lanes, occupied, cfg.drive_clearance_m, "wall feature")
     height = rng.uniform(*cfg.wall_feature_height_m, size=len(footprints))
-    return _extrude(footprints, height), footprints
+    return _extrude(footprints, height), footprints, np.arange(len(footprints))
 
 
 def _landmarks(
     cfg: WorldConfig, layout: _Layout, lanes: np.ndarray, occupied: np.ndarray, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """Tall kiosks or cabinets off the drive lines: (boxes, footprints)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tall kiosks or cabinets off the drive lines: (boxes, footprints, landmark index of each box)."""
     draw = _random_footprints(layout, cfg.landmark_footprint_m, rng)
     footprints = _place(cfg.n_landmarks, draw, layout, lanes, occupied, cfg.drive_clearance_m, "landmark")
     height = rng.uniform(*cfg.landmark_height_m, size=len(footprints))
-    return _extrude(footprints, height), footprints
+    return _extrude(footprints, height), footprints, np.arange(len(footprints))
 
 
 def _objects(
     cfg: WorldConfig, layout: _Layout, lanes: np.ndarray, occupied: np.ndarray, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """Tables, carts and box stacks off the drive lines: (boxes, footprints)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tables, carts and box stacks off the drive lines: (boxes, footprints, object index of each box)."""
     draw = _random_footprints(layout, cfg.object_footprint_m, rng)
     footprints = _place(cfg.n_objects, draw, layout, lanes, occupied, cfg.drive_clearance_m, "object")
     height = rng.uniform(*cfg.object_height_m, size=len(footprints))
@@ -483,7 +495,8 @@ def _objects(
         else:
             slabs = [h] if name == "table" else [h / 2, h]
             boxes.append(_legged(fp, slabs, t))
-    return np.vstack(boxes), footprints
+    owner = np.repeat(np.arange(len(footprints)), [len(b) for b in boxes[1:]])
+    return np.vstack(boxes), footprints, owner
 
 
 def _extrude(footprints: np.ndarray, height: np.ndarray) -> np.ndarray:
@@ -509,3 +522,129 @@ def _stack(footprint: np.ndarray, height: float, sides: np.ndarray) -> np.ndarra
     half = np.minimum.accumulate(np.vstack([footprint[2:] - footprint[:2], sides[1:]]), axis=0) / 2
     z = height * np.arange(count) / count
     return np.column_stack([centre - half, z, centre + half, z + height / count])
+
+
+# --------------------------------------------------------------------------- what differs between sequences
+
+
+def _item_footprints(world: LibraryWorld, names: tuple[str, ...]) -> np.ndarray:
+    """(N, 4) xy bounds of every box of the named categories."""
+    selected = np.isin(world.category, [_CATEGORY[name] for name in names])
+    return world.boxes[selected][:, [0, 1, 3, 4]]
+
+
+def _footprints_of_size(layout: _Layout, size: np.ndarray, rng: np.random.Generator) -> Callable[[int], np.ndarray]:
+    """A draw(n) returning (n, 4) footprints of the (2,) ``size`` with uniform centres in the room."""
+
+    def draw(n: int) -> np.ndarray:
+        centre = rng.random((n, 2)) * [layout.size_x, layout.size_y]
+        return np.hstack([centre - size / 2, centre + size / 2])
+
+    return draw
+
+
+def changed_world(world: LibraryWorld, cfg: WorldConfig, rng: np.random.Generator) -> LibraryWorld:
+    """The world as one sequence sees it (``cfg.changes``; ``world`` itself when every chance is 0).
+
+    Each book run is absent with ``p_run_removed``; each remaining run, with
+    ``p_run_moved``, is pushed in or pulled out by U(-run_move_m, run_move_m)
+    metres along the shelf depth, clipped so that every book of the run stays
+    between the shelf front and the back panel. Each object (all its boxes)
+    stands elsewhere with ``p_object_moved``: a uniform new place in the room
+    keeping ``drive_clearance_m`` from the drive lines and free of the shelving,
+    the wall features, the landmarks and the other objects.
+    """
+    changes = cfg.changes
+    if not (changes.p_run_removed or changes.p_run_moved or changes.p_object_moved):
+        return world
+    layout = _Layout.from_config(cfg)
+    boxes = world.boxes.copy()
+    keep = np.ones(len(boxes), dtype=bool)
+
+    book = np.flatnonzero(world.category == _CATEGORY["book"])
+    runs, run_of_book = np.unique(world.group[book], return_inverse=True)
+    removed = rng.random(len(runs)) < changes.p_run_removed
+    moved = ~removed & (rng.random(len(runs)) < changes.p_run_moved)
+    shift = rng.uniform(-changes.run_move_m, changes.run_move_m, size=len(runs))
+    books = boxes[book]
+    row = np.searchsorted(layout.row_y0, books[:, 1], side="right") - 1
+    upper_side = books[:, 1] >= layout.row_y0[row] + cfg.shelf_depth_m  # the side facing +y
+    front = np.where(upper_side, layout.row_y0[row] + layout.row_depth, layout.row_y0[row])
+    inward = np.where(upper_side, -1.0, 1.0)
+    setback = np.where(upper_side, front - books[:, 4], books[:, 1] - front)
+    deepest = cfg.shelf_depth_m - setback - (books[:, 4] - books[:, 1])
+    low, high = np.full(len(runs), -np.inf), np.full(len(runs), np.inf)
+    np.maximum.at(low, run_of_book, -setback)
+    np.minimum.at(high, run_of_book, deepest)
+    step = (np.where(moved, np.clip(shift, low, high), 0.0)[run_of_book]) * inward
+    boxes[book, 1] += step
+    boxes[book, 4] += step
+    keep[book[removed[run_of_book]]] = False
+
+    is_object = world.category == _CATEGORY["object"]
+    owner = world.group[is_object]
+    object_rows = np.flatnonzero(is_object)
+    footprints = np.array([
+        [*boxes[object_rows[owner == i]][:, :2].min(axis=0), *boxes[object_rows[owner == i]][:, 3:5].max(axis=0)]
+        for i in range(owner.max() + 1 if len(owner) else 0)
+    ]).reshape(-1, 4)
+    fixed = np.vstack([layout.unit_footprints(cfg.bay_width_m), _item_footprints(world, ("wall_feature", "landmark"))])
+    lanes = world.graph.segments()
+    for i in np.flatnonzero(rng.random(len(footprints)) < changes.p_object_moved):
+        draw = _footprints_of_size(layout, footprints[i, 2:] - footprints[i, :2], rng)
+        others = np.delete(footprints, i, axis=0)
+        new = _place(1, draw, layout, lanes, np.vstack([fixed, others]), cfg.drive_clearance_m, "moved object")[0]
+        offset = new[:2] - footprints[i, :2]
+        rows = object_rows[owner == i]
+        boxes[rows, 0] += offset[0]
+        boxes[rows, 3] += offset[0]
+        boxes[rows, 1] += offset[1]
+        boxes[rows, 4] += offset[1]
+        footprints[i] = new
+    return LibraryWorld(boxes[keep], world.category[keep], world.extent, world.graph, world.group[keep])
+
+
+def dynamic_boxes(world: LibraryWorld, cfg: WorldConfig, rng: np.random.Generator) -> np.ndarray:
+    """(N, 6) boxes of the people and carts of one epoch (``cfg.dynamic``), metres.
+
+    Each stands beside a lane drawn with probability proportional to its
+    length, at a uniform position along it, on a random side, its near side a
+    gap U(lane_gap_m) from the lane centre line, its length along the lane and
+    its width across it uniform in their ranges. It keeps at least
+    ``lane_gap_m[0]`` from every lane (so the robot, near the centre lines,
+    never drives through it) and overlaps neither the shelving, the wall
+    features, landmarks and objects of ``world`` nor another person or cart.
+    A person is one box from the floor; a cart is four legs and two shelves.
+    """
+    dyn = cfg.dynamic
+    layout = _Layout.from_config(cfg)
+    lanes = world.graph.segments()
+    along = lanes[:, 2:] - lanes[:, :2]
+    lane_length = np.linalg.norm(along, axis=1)
+    direction = along / lane_length[:, None]
+    normal = np.column_stack([-direction[:, 1], direction[:, 0]])
+
+    def draw_beside_lanes(length_m: list[float], width_m: list[float]) -> Callable[[int], np.ndarray]:
+        def draw(n: int) -> np.ndarray:
+            lane = rng.choice(len(lanes), size=n, p=lane_length / lane_length.sum())
+            length, width = rng.uniform(*length_m, size=n), rng.uniform(*width_m, size=n)
+            offset = rng.choice([-1.0, 1.0], size=n) * (rng.uniform(*dyn.lane_gap_m, size=n) + width / 2)
+            centre = (lanes[lane, :2] + direction[lane] * (rng.random(n) * lane_length[lane])[:, None]
+                      + normal[lane] * offset[:, None])
+            half = (np.abs(direction[lane]) * length[:, None] + np.abs(normal[lane]) * width[:, None]) / 2
+            return np.hstack([centre - half, centre + half])
+
+        return draw
+
+    occupied = np.vstack([
+        layout.unit_footprints(cfg.bay_width_m), _item_footprints(world, ("wall_feature", "landmark", "object"))
+    ])
+    clearance = dyn.lane_gap_m[0]
+    people = _place(dyn.n_people, draw_beside_lanes(dyn.person_length_m, dyn.person_width_m), layout, lanes,
+                    occupied, clearance, "person")
+    carts = _place(dyn.n_carts, draw_beside_lanes(dyn.cart_length_m, dyn.cart_width_m), layout, lanes,
+                   np.vstack([occupied, people]), clearance, "cart")
+    person_height = rng.uniform(*dyn.person_height_m, size=len(people))
+    cart_height = rng.uniform(*dyn.cart_height_m, size=len(carts))
+    cart_boxes = [_legged(fp, [h / 2, h], cfg.member_thickness_m) for fp, h in zip(carts, cart_height)]
+    return np.vstack([_extrude(people, person_height), *cart_boxes]).reshape(-1, 6)

@@ -22,13 +22,23 @@ outputs:
   dot product as similarity and a sigmoid of temperature ``tau`` as the step.
 
 Optimiser: Adam (``learning_rate``, ``weight_decay``), constant rate.
+
+A long run (the shipped checkpoints, :mod:`qcsa.descriptors.learned.train_weights`)
+adds to the same loop a held-out validation with early stopping
+(:class:`Validation`) and resume checkpoints (:class:`ResumePoints`): model,
+optimiser, the numpy and torch random states, step and curves, so a run
+interrupted and resumed from its last checkpoint ends with the same weights as
+one that never stopped.
 """
 
 from __future__ import annotations
 
+import copy
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
@@ -196,11 +206,71 @@ def truncated_smooth_ap_loss(
 
 
 @dataclass(frozen=True)
+class Validation:
+    """Held-out evaluation of a long run: early stopping on recall@1, evaluated every ``every`` steps.
+
+    ``recall_at_1()`` scores the descriptor's current network (called in eval
+    mode, at step 0 and every ``every`` steps); the run stops after
+    ``patience`` evaluations in a row without a new best, and the network ends
+    with the weights of the best evaluation.
+    """
+
+    recall_at_1: Callable[[], float]
+    every: int
+    patience: int
+
+
+@dataclass(frozen=True)
+class ResumePoints:
+    """A resume checkpoint written to ``path`` every ``every`` steps (and at the end) for ``identity``.
+
+    The file holds the model, the optimiser, both random states, the step, the
+    curves and the best weights so far, so a run restarted from it continues
+    bit-identically; a file of another ``identity`` (a config hash) is refused.
+    """
+
+    path: Path
+    every: int
+    identity: str
+
+
+@dataclass(frozen=True)
 class TrainingResult:
-    """Loss per step and the wall-clock seconds the steps took."""
+    """Loss per step, wall-clock seconds (summed over resumed runs), and the validation curve if any.
+
+    ``validation`` holds (step, held-out recall@1) pairs; ``best_step`` is the
+    step whose weights the network ends with (None without validation).
+    """
 
     losses: list[float]
     seconds: float
+    validation: list[tuple[int, float]]
+    best_step: int | None
+    stopped_early: bool
+
+
+class ResumeError(ValueError):
+    """A resume checkpoint that belongs to another training setup."""
+
+
+def _save_resume_point(points: ResumePoints, state: dict[str, Any]) -> None:
+    """Write the resume state atomically (a killed write leaves the previous checkpoint)."""
+    points.path.parent.mkdir(parents=True, exist_ok=True)
+    partial = points.path.with_name(points.path.name + ".partial")
+    torch.save({"identity": points.identity, **state}, partial)
+    os.replace(partial, points.path)
+
+
+def _load_resume_point(points: ResumePoints) -> dict[str, Any] | None:
+    if not points.path.is_file():
+        return None
+    state = torch.load(points.path, map_location="cpu", weights_only=True)
+    if state["identity"] != points.identity:
+        raise ResumeError(
+            f"{points.path}: a resume checkpoint of training setup {state['identity']}, not {points.identity}; "
+            "delete it to start again"
+        )
+    return state
 
 
 def train(
@@ -210,15 +280,20 @@ def train(
     *,
     threads: int,
     progress: bool = True,
+    validation: Validation | None = None,
+    resume: ResumePoints | None = None,
 ) -> TrainingResult:
-    """Train ``descriptor``'s network in place for its ``training.steps``.
+    """Train ``descriptor``'s network in place for at most its ``training.steps``.
 
     ``scans[i]`` loads keyframe i (sensor-frame points, metres), ``positions``
     (N, 2) are the reference positions of the same keyframes in one world
     frame. Inputs are prepared once per keyframe as the batches reach them,
     ``threads`` keyframes at a time; the forward and backward passes run on one
     torch thread, so the trained weights are bit-identical for every ``threads``
-    (:mod:`qcsa.descriptors.learned.threads`).
+    (:mod:`qcsa.descriptors.learned.threads`). With ``validation`` the run
+    evaluates, stops early and keeps the best weights (:class:`Validation`);
+    with ``resume`` it continues from the checkpoint file if there is one and
+    writes new ones (:class:`ResumePoints`).
     """
     cfg = descriptor.training
     if len(scans) != len(positions):
@@ -231,10 +306,53 @@ def train(
         optimiser = torch.optim.Adam(
             [p for p in network.parameters() if p.requires_grad], lr=cfg.learning_rate, weight_decay=cfg.weight_decay
         )
-        inputs: dict[int, Any] = {}
         losses: list[float] = []
+        curve: list[tuple[int, float]] = []
+        best: tuple[int, float, dict[str, torch.Tensor]] | None = None  # step, recall, weights
+        done, seconds_before, stop = 0, 0.0, False
+        saved = _load_resume_point(resume) if resume is not None else None
+        if saved is not None:
+            network.load_state_dict(saved["model"])
+            optimiser.load_state_dict(saved["optimiser"])
+            rng.bit_generator.state = saved["numpy_rng"]
+            torch.set_rng_state(saved["torch_rng"])
+            done, seconds_before, stop = saved["step"], saved["seconds"], saved["stopped_early"]
+            losses = list(saved["losses"])
+            curve = [(int(step), float(recall)) for step, recall in saved["validation"]]
+            if saved["best_step"] is not None:
+                best = (saved["best_step"], dict(curve)[saved["best_step"]], saved["best_model"])
         start = time.perf_counter()
-        for _ in tqdm(range(cfg.steps), desc=f"training {type(descriptor).__name__}", disable=not progress):
+
+        def evaluate() -> bool:
+            """Validate the network at step ``done``; whether the patience is used up."""
+            nonlocal best
+            network.eval()
+            recall = float(validation.recall_at_1())
+            network.train()
+            curve.append((done, recall))
+            if best is None or recall > best[1]:
+                best = (done, recall, copy.deepcopy(network.state_dict()))
+            return sum(step > best[0] for step, _ in curve) >= validation.patience
+
+        def save() -> None:
+            _save_resume_point(
+                resume,
+                dict(
+                    step=done, model=network.state_dict(), optimiser=optimiser.state_dict(),
+                    numpy_rng=rng.bit_generator.state, torch_rng=torch.get_rng_state(),
+                    seconds=seconds_before + time.perf_counter() - start, losses=losses, validation=curve,
+                    best_step=None if best is None else best[0], best_model=None if best is None else best[2],
+                    stopped_early=stop,
+                ),
+            )  # fmt: skip
+
+        if validation is not None and not curve:
+            stop = evaluate()
+        inputs: dict[int, Any] = {}
+        bar = tqdm(
+            total=cfg.steps, initial=done, desc=f"training {type(descriptor).__name__}", disable=not progress
+        )
+        while done < cfg.steps and not stop:
             if isinstance(cfg, SmoothApTraining):
                 batch = place_batch(places, cfg, rng)
             else:
@@ -253,5 +371,21 @@ def train(
             loss.backward()
             optimiser.step()
             losses.append(float(loss.detach()))
+            done += 1
+            bar.update()
+            if validation is not None and done % validation.every == 0:
+                stop = evaluate()
+                bar.set_postfix(loss=f"{losses[-1]:.4f}", recall_at_1=f"{curve[-1][1]:.3f}", best=best[0])
+            if resume is not None and (done % resume.every == 0 or stop or done == cfg.steps):
+                save()
+        bar.close()
         network.eval()
-        return TrainingResult(losses, time.perf_counter() - start)
+        if best is not None:
+            network.load_state_dict(best[2])
+        return TrainingResult(
+            losses,
+            seconds_before + time.perf_counter() - start,
+            curve,
+            None if best is None else best[0],
+            stop,
+        )

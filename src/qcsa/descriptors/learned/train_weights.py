@@ -1,0 +1,200 @@
+"""The shipped checkpoints ``<weights_dir>/<family>.pt``: a long training run per learned family and its JSON card.
+
+One run (:func:`train_family_weights`) trains a family with the loop of
+:mod:`qcsa.descriptors.learned.training` on the ``weights_training`` routes
+(other library worlds than the evaluation world), validates on the held-out
+routes every ``eval_every`` steps (recall@1 of within-sequence top-1 retrieval,
+:func:`held_out_recall`), stops after ``patience`` validations without a new
+best and keeps the best weights. A resume checkpoint
+(``results/<dataset>/weights_training/<family>-<config hash>.pt``, every
+``checkpoint_every`` steps) lets an interrupted run continue bit-identically.
+
+Files written:
+
+* ``<family>.pt``: the network's state dict alone (name -> float32 / int64
+  tensor, ``torch.save``), the form of a released checkpoint, so
+  :func:`~qcsa.descriptors.learned.checkpoints.load_strict` loads it as one.
+* ``<family>.json``, the card: ``family``, ``command``, ``config_hash`` (of
+  :class:`TrainingSetup` without ``checkpoint_every``), ``setup`` (the entry
+  trained, schedule, retrieval keys, data), ``data`` (keyframes per training
+  and validation sequence), ``steps``, ``best_step``, ``stopped_early``,
+  ``seconds``, ``seconds_per_step``, ``loss`` (per step), ``validation``
+  ([step, recall@1] pairs, step 0 = the untrained network),
+  ``best_recall_at_1``, ``file`` (``sha256``, ``bytes`` of the .pt).
+
+Command line: ``python -m qcsa.descriptors.learned.train_weights <family> [snakemake options]`` runs the
+Snakemake target of that family's checkpoint (simulating the routes first), ``snakemake -j2 train_weights``
+trains every learned family.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from pydantic import BaseModel, ConfigDict
+
+from qcsa.config import PipelineConfig
+from qcsa.descriptors.learned.checkpoints import file_sha256
+from qcsa.descriptors.learned.descriptor import LearnedDescriptor
+from qcsa.descriptors.learned.training import ResumePoints, Validation, train
+from qcsa.descriptors.registry import build_descriptor
+from qcsa.io.sequence import Sequence, load_sequence, planar_poses
+from qcsa.scores import retrieval_quality, score_matrix, top_m
+
+
+class TrainingSetup(BaseModel):
+    """Everything one family's run depends on: the entry trained, the schedule, the retrieval keys, the data."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    family: str
+    entry: dict[str, Any]
+    training_sequences: list[str]
+    validation_sequences: list[str]
+    eval_every: int
+    patience: int
+    checkpoint_every: int
+    exclusion_frames: int
+    revisit_radius_m: float
+    wrong_far_m: float
+    data: dict[str, Any]
+
+    def config_hash(self) -> str:
+        """16 hex digits of the SHA-256 of the setup as sorted JSON (``checkpoint_every`` left out: it changes
+        no result)."""
+        text = json.dumps(self.model_dump(exclude={"checkpoint_every"}), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
+    """The :class:`TrainingSetup` of ``family`` under a validated pipeline config (the rule's params)."""
+    spec = config.weights_training
+    entry = spec.family_entry(family, config.descriptors[family].model_dump())
+    entry["params"] = {key: value for key, value in entry["params"].items() if key != "threads"}  # the rule's
+    world = config.simulation.world.model_dump()
+    return TrainingSetup(
+        family=family,
+        entry=entry,
+        training_sequences=spec.training_sequences,
+        validation_sequences=spec.validation,
+        eval_every=spec.eval_every,
+        patience=spec.patience,
+        checkpoint_every=spec.checkpoint_every,
+        exclusion_frames=config.retrieval.exclusion_frames,
+        revisit_radius_m=config.aliasing.revisit_radius_m,
+        wrong_far_m=config.aliasing.wrong_far_m,
+        data={
+            "sequences": {name: route.model_dump() for name, route in spec.sequences.items()},
+            "worlds": {name: spec.world_section(name, world) for name in spec.worlds},
+            "simulation": config.simulation.model_dump(include={"lidar", "route", "odometry"}),
+            "keyframes": config.keyframes.model_dump(),
+        },
+    )
+
+
+def held_out_recall(
+    descriptor: LearnedDescriptor, sequences: list[Sequence], setup: TrainingSetup, threads: int
+) -> float:
+    """Recall@1 of within-sequence top-1 retrieval (:func:`qcsa.scores.retrieval_quality`), pooled over the
+    sequences' revisit queries; NaN if none has a revisit."""
+    hits, queries = 0.0, 0
+    for sequence in sequences:
+        scans = (sequence.scans.load(k) for k in range(len(sequence)))
+        descriptors, _ = descriptor.extract(scans, threads)
+        scores, _ = score_matrix(descriptor, descriptors, setup.exclusion_frames)
+        top1 = top_m(scores, 1)[0][:, 0]
+        positions = planar_poses(sequence.keyframes, "ref")[:, :2]
+        quality = retrieval_quality(
+            positions, top1, setup.exclusion_frames, setup.revisit_radius_m, setup.wrong_far_m
+        )
+        if quality.revisit_queries:
+            hits += quality.recall_at_1 * quality.revisit_queries
+            queries += quality.revisit_queries
+    return hits / queries if queries else float("nan")
+
+
+def train_family_weights(
+    setup: TrainingSetup,
+    sequence_dirs: dict[str, Path],
+    *,
+    weights_path: Path,
+    card_path: Path,
+    resume_path: Path,
+    threads: int,
+    command: str,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Train ``setup.family`` (resuming from ``resume_path`` if it holds this setup's checkpoint), write the best
+    weights to ``weights_path`` and the card to ``card_path``; return the card."""
+    descriptor = build_descriptor(setup.entry["kind"], {**setup.entry["params"], "threads": threads})
+    training = [load_sequence(sequence_dirs[name]) for name in setup.training_sequences]
+    validation = [load_sequence(sequence_dirs[name]) for name in setup.validation_sequences]
+    scans = [lambda s=s, k=k: s.scans.load(k) for s in training for k in range(len(s))]
+    positions = np.concatenate([planar_poses(s.keyframes, "ref")[:, :2] for s in training])
+    result = train(
+        descriptor,
+        scans,
+        positions,
+        threads=threads,
+        progress=progress,
+        validation=Validation(
+            lambda: held_out_recall(descriptor, validation, setup, threads), setup.eval_every, setup.patience
+        ),
+        resume=ResumePoints(resume_path, setup.checkpoint_every, setup.config_hash()),
+    )
+    weights_path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(descriptor.network.state_dict(), weights_path)
+    steps = len(result.losses)
+    card = {
+        "family": setup.family,
+        "command": command,
+        "config_hash": setup.config_hash(),
+        "setup": setup.model_dump(),
+        "data": {
+            "training": {s.name: len(s) for s in training},
+            "validation": {s.name: len(s) for s in validation},
+        },
+        "steps": steps,
+        "best_step": result.best_step,
+        "stopped_early": result.stopped_early,
+        "seconds": result.seconds,
+        "seconds_per_step": result.seconds / steps if steps else None,
+        "loss": result.losses,
+        "validation": [list(point) for point in result.validation],
+        "best_recall_at_1": dict(result.validation)[result.best_step],
+        "file": {"sha256": file_sha256(weights_path), "bytes": weights_path.stat().st_size},
+    }
+    card_path.write_text(json.dumps(card, indent=2) + "\n")
+    return card
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run Snakemake on one family's checkpoint target; options after the family go to Snakemake."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("family", help="a learned family of the config's descriptors, e.g. overlap_transformer")
+    parser.add_argument("--configfile", action="append", default=[], help="config overlays, as for Snakemake")
+    args, snakemake_options = parser.parse_known_args(argv)
+    from snakemake.utils import update_config  # only the command line needs Snakemake
+
+    root = Path(__file__).resolve().parents[4]
+    config: dict[str, Any] = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    for overlay in args.configfile:
+        update_config(config, yaml.safe_load(Path(overlay).read_text()))
+    target = f"{config['weights_training']['weights_dir']}/{args.family}.pt"
+    overlays = [option for path in args.configfile for option in ("--configfile", path)]
+    command = ["snakemake", "--snakefile", str(root / "Snakefile"), *overlays, *snakemake_options, "--", target]
+    print(" ".join(command), file=sys.stderr)
+    os.execvp(sys.executable, [sys.executable, "-m", *command])
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""The worlds study: the claims table (:mod:`qcsa.report.claims`) on world overlays, one row block per world.
+
+A world overlay ``config/world_<name>.yaml`` is merged onto ``config/config.yaml`` by :func:`world_run_config`
+the way Snakemake merges a ``--configfile`` (mappings merge, lists are replaced), with one addition: a key whose
+overlay value is ``null`` is removed, which is how an overlay keeps only some descriptor families. The merged
+configuration runs the pipeline's ``claims_table`` under ``results/world_<name>/`` (``workflow/rules/worlds.smk``);
+:func:`world_blocks` stacks the default run's claims and each world's into ``claims_worlds`` (CSV columns
+:data:`CLAIMS_WORLDS_COLUMNS`, one block of rows per world, the default first).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from qcsa.config import validate_config
+from qcsa.report.claims import CLAIMS_CSV_COLUMNS
+from qcsa.report.tables import escape_latex, format_cell, latex_opening
+
+CLAIMS_WORLDS_COLUMNS = ("world", "dataset", *CLAIMS_CSV_COLUMNS)
+HOLDS_VALUES = ("yes", "no", "n.a.")
+#: The files whose change can change a nested run's outputs (:func:`pipeline_hash`), as globs under the root.
+PIPELINE_SOURCES = ("Snakefile", "workflow/rules/*.smk", "workflow/scripts/*.py", "src/qcsa/**/*.py")
+
+
+def merge_overlay(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` updated by ``overlay``: mappings merge key by key, other values replace, ``None`` removes the key."""
+    merged = copy.deepcopy(dict(base))
+    for key, value in overlay.items():
+        if value is None:
+            merged.pop(key, None)
+        elif isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = merge_overlay(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def world_run_config(base: Mapping[str, Any], overlay: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """The full configuration of world ``name``: ``overlay`` merged onto ``base`` (:func:`merge_overlay`).
+
+    The world must write under its own folders, ``dataset: world_<name>`` and ``paper_tables_dir:
+    results/world_<name>/paper_tables``, so it never touches the default run's results or tracked tables.
+    Raises ValueError for other names and :class:`qcsa.config.ConfigError` for an invalid merged config.
+    """
+    merged = merge_overlay(base, overlay)
+    dataset, tables = f"world_{name}", f"results/world_{name}/paper_tables"
+    if merged.get("dataset") != dataset or merged.get("paper_tables_dir") != tables:
+        raise ValueError(f"world {name!r}: the overlay must set dataset: {dataset} and paper_tables_dir: {tables}")
+    validate_config(merged)
+    return merged
+
+
+def pipeline_hash(root: str | Path) -> str:
+    """Short SHA-256 of the pipeline's rule files, scripts and library (:data:`PIPELINE_SOURCES` under ``root``):
+    a param of the nested runs, so any code change lets each world's pipeline decide what to redo."""
+    root = Path(root)
+    digest = hashlib.sha256()
+    for path in sorted({p for pattern in PIPELINE_SOURCES for p in root.glob(pattern)}):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def world_blocks(blocks: Mapping[str, tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """One block of claim rows per world, in the order given: ``{world: (dataset, claims rows)}``.
+
+    Each claims frame has the columns of :data:`qcsa.report.claims.CLAIMS_CSV_COLUMNS`; the result adds
+    ``world`` and ``dataset`` in front (:data:`CLAIMS_WORLDS_COLUMNS`).
+    """
+    frames = []
+    for world, (dataset, rows) in blocks.items():
+        missing = set(CLAIMS_CSV_COLUMNS) - set(rows.columns)
+        if missing:
+            raise ValueError(f"world {world!r}: claims rows lack columns {sorted(missing)}")
+        frames.append(rows.loc[:, list(CLAIMS_CSV_COLUMNS)].assign(world=world, dataset=dataset))
+    return pd.concat(frames, ignore_index=True).loc[:, list(CLAIMS_WORLDS_COLUMNS)]
+
+
+def holds_counts(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per world (in block order): how many claims hold (yes), fail (no) and are undefined (n.a.)."""
+    counts = pd.crosstab(rows["world"], rows["holds"]).reindex(columns=list(HOLDS_VALUES), fill_value=0)
+    return counts.reindex(rows["world"].drop_duplicates())
+
+
+def claims_worlds_caption(
+    descriptions: Mapping[str, str], families: Mapping[str, list[str]], sweeps: Mapping[str, Mapping[str, list]]
+) -> str:
+    """The LaTeX caption: per world (in block order) what it is, its descriptor families and its sweeps."""
+    worlds = "; ".join(
+        f"\\textbf{{{escape_latex(world)}}}: {escape_latex(description)} "
+        f"(families {escape_latex(', '.join(families[world]))}; sweeps $\\delta \\in \\{{"
+        f"{', '.join(f'{d:g}' for d in sweeps[world]['delta'])}\\}}$, horizons "
+        f"{', '.join(f'[{a}, {b}]' for a, b in sweeps[world]['horizon'])})"
+        for world, description in descriptions.items()
+    )
+    return (
+        "Claims of the paper's Sec.~V, tested as in the claims table, on the default world and on study worlds, "
+        f"one block per world. {worlds}. The study worlds run the handcrafted families only, with shorter sweeps: "
+        "the learned families' training and extraction would take the study past one hour on two cores. "
+        "Paper: the paper's numbers; ours: that world's; holds: yes/no/n.a. as in the claims table."
+    )
+
+
+def claims_worlds_latex(rows: pd.DataFrame, caption: str, label: str = "tab:claims_worlds") -> str:
+    """The stacked claims as a booktabs ``table*``: a header line per world with its yes/no/n.a. counts."""
+    counts = holds_counts(rows)
+    lines = [
+        *latex_opening(caption, label, "lp{7.0cm}p{3.2cm}p{3.6cm}l", wide=True, tabcolsep_pt=3),
+        r"Table & Claim (test) & Paper & Ours & Holds \\",
+    ]
+    for world, block in rows.groupby("world", sort=False):
+        yes, no, undefined = (int(counts.loc[world, value]) for value in HOLDS_VALUES)
+        header = f"World {world} (dataset {block['dataset'].iloc[0]}): {yes} yes, {no} no, {undefined} n.a."
+        lines += [r"\midrule", rf"\multicolumn{{5}}{{l}}{{\textbf{{{escape_latex(header)}}}}} \\"]
+        previous = None
+        for row in block.to_dict(orient="records"):
+            if row["table"] != previous and previous is not None:
+                lines.append(r"\cmidrule(lr){1-5}")
+            name = "" if row["table"] == previous else row["table"]
+            cells = [name, row["claim"], row["paper"], row["ours"], row["holds"]]
+            lines.append(" & ".join(format_cell(c, "{}") for c in cells) + r" \\")
+            previous = row["table"]
+    lines += [r"\bottomrule", r"\end{tabular}", r"\end{table*}", ""]
+    return "\n".join(lines)
+
+
+def write_claims_worlds(rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
+    """Write the stacked claims as LaTeX and CSV (columns :data:`CLAIMS_WORLDS_COLUMNS`)."""
+    for path in (Path(tex_path), Path(csv_path)):
+        path.parent.mkdir(parents=True, exist_ok=True)
+    Path(tex_path).write_text(claims_worlds_latex(rows, caption))
+    rows.to_csv(csv_path, index=False)

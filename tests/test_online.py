@@ -1,0 +1,220 @@
+"""The streaming admitter (qcsa.online) against batch QCSA: same Z_q, same factors, bounded latency."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from qcsa.admission.factors import SequenceInputs
+from qcsa.admission.qcsa import SegmentSettings, qcsa_factors, qcsa_proposals, query_segments
+from qcsa.calibration import FoldCalibration, LlrMap
+from qcsa.config import GateConfig
+from qcsa.gate.registration import Registration, prepare_scan, register
+from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS
+from qcsa.io.sequence import keyframe_table
+from qcsa.labels import ReferenceLabels, motion_clusters
+from qcsa.online import Admitter, GicpGate, PairRequest, factor_proposal_rows, select_top_m
+from qcsa.poses import wrap_angle, yaw_to_quaternion
+from qcsa.scores import ScoreFile, score_matrix, top_m
+from tests.plugin_descriptor import RangeHistogram
+from tests.synthetic_scans import pillars, rotated
+
+GATE = GateConfig(backend="small_gicp", fitness_min=0.5, rmse_max_m=0.15, voxel_m=0.25, max_correspondence_m=1.0,
+                  max_iterations=30)  # fmt: skip
+SETTINGS = SegmentSettings([1, -1], (4, 7), ["first", "middle", "last"])
+DELTA, TOP_M, EXCLUSION, SUPPRESSION, CLUSTER_M = 0.3, 4, 10, 12, 0.9
+
+
+def place_sequence() -> np.ndarray:
+    """Place index of each keyframe: 0..79 forward, revisits 20..59 forward and 70..30 in reverse, new places."""
+    return np.concatenate([np.arange(80), np.arange(20, 60), np.arange(70, 29, -1), np.arange(80, 130)])
+
+
+def synthetic_inputs(seed: int = 5):
+    """(descriptors (N, 16) range histograms, keyframe table) of a route over look-alike places."""
+    rng = np.random.default_rng(seed)
+    places = place_sequence()
+    motifs = rng.dirichlet(np.ones(16), size=9)  # nine look-alike place types
+    signature = 0.7 * motifs[np.arange(130) % 9] + 0.3 * rng.dirichlet(np.ones(16), size=130)
+    noisy = signature[places] + rng.normal(0.0, 0.012, (len(places), 16))
+    descriptors = (np.abs(noisy) / np.abs(noisy).sum(axis=1, keepdims=True)).astype(np.float32)
+    reference = np.column_stack([0.3 * places, np.zeros(len(places)), np.zeros(len(places))])
+    odometry = reference + np.cumsum(rng.normal(0.0, 0.01, reference.shape), axis=0) * [1, 1, 0]
+    odometry[100:103] = odometry[99]  # the robot stands still: zero-length steps
+    quaternion = yaw_to_quaternion(np.zeros(len(places)))
+    stamps = 0.1 * np.arange(len(places))
+    table = keyframe_table(np.arange(len(places)), stamps, np.column_stack([reference, quaternion]),
+                           np.column_stack([odometry, quaternion]))  # fmt: skip
+    return descriptors, table
+
+
+def fold_file(tmp_path) -> FoldCalibration:
+    """A saved fold whose LLR favours small histogram distances and whose a_delta lies among the queries' Z_q."""
+    grid = np.linspace(0.0, 1.0, 101)
+    llr = np.clip(2.5 - 14.0 * grid + 6.0 * grid**2, -3.0, 3.0)
+    maxima = np.sort(np.random.default_rng(1).normal(2.0, 3.0, 60))
+    empty = np.zeros(2)
+    fold = FoldCalibration(
+        "syn", ("cal1", "cal2"), SETTINGS.horizon, LlrMap(grid, llr, grid * 0, grid * 0, 50, 50, valid=True),
+        LlrMap(empty, empty, empty, empty, 0, 0, valid=False), maxima, np.sort(maxima), (),
+    )  # fmt: skip
+    fold.save(tmp_path / "fold-syn.npz")
+    return FoldCalibration.load(tmp_path / "fold-syn.npz")
+
+
+def fake_registration(q: int, t: int, init_yaw: float) -> Registration:
+    """A deterministic stand-in for G-ICP: fitness and RMSE drawn from the pair, a pose near the yaw guess."""
+    rng = np.random.default_rng(10_000 * q + t)
+    yaw = (0.0 if np.isnan(init_yaw) else init_yaw) + rng.normal(0.0, 0.05)
+    transform = np.eye(4)
+    transform[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    transform[:2, 3] = rng.normal(0.0, 0.3, 2)
+    return Registration(transform, float(rng.uniform(0.2, 1.0)), float(rng.uniform(0.02, 0.2)), 1.0)
+
+
+def gate_table(proposals: pd.DataFrame) -> pd.DataFrame:
+    """The batch gate table of every proposed pair under :func:`fake_registration`."""
+    pairs = proposals.drop_duplicates(["q", "t"])
+    rows = []
+    for q, t, yaw in pairs[["q", "t", "yaw"]].itertuples(index=False):
+        registration = fake_registration(int(q), int(t), float(yaw))
+        rows.append({"q": q, "t": t, "init_yaw": yaw, "fitness": registration.fitness,
+                     "inlier_rmse": registration.inlier_rmse,
+                     **dict(zip(TRANSFORM_COLUMNS, registration.transform.ravel(), strict=True)),
+                     "runtime_ms": 1.0, "backend": GATE.backend, "voxel_m": GATE.voxel_m,
+                     "max_correspondence_m": GATE.max_correspondence_m,
+                     "max_iterations": GATE.max_iterations})  # fmt: skip
+    return pd.DataFrame(rows, columns=list(GATE_COLUMNS)).astype({"q": np.int64, "t": np.int64})
+
+
+class HistogramWithYaw(RangeHistogram):
+    """The plugin's histogram family with a yaw estimate per pair: the shift between the two histograms' modes."""
+
+    def distances(self, queries: np.ndarray, database: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        scores, _ = super().distances(queries, database)
+        shift = np.argmax(queries, axis=1)[:, None] - np.argmax(database, axis=1)[None, :]
+        return scores, wrap_angle(shift * (2 * np.pi / self.bins)).astype(np.float32)
+
+
+def histogram_family():
+    return HistogramWithYaw(bins=16, max_range_m=20.0)
+
+
+def run_online(fold, descriptors, table):
+    """Feed the admitter keyframe by keyframe; (factors, keyframe count at each factor's emission, admitter)."""
+    requests = []
+
+    def gate(request: PairRequest) -> Registration:
+        requests.append(request)
+        return fake_registration(request.query_id, request.database_id, request.init_yaw)
+
+    admitter = Admitter(fold, histogram_family(), delta=DELTA, top_m=TOP_M, exclusion=EXCLUSION,
+                        horizon=SETTINGS.horizon, directions=SETTINGS.directions,
+                        representatives=SETTINGS.representatives, suppression_frames=SUPPRESSION,
+                        cluster_size_m=CLUSTER_M, gate_config=GATE, gate=gate)  # fmt: skip
+    factors, emitted_at = [], []
+    for k, row in enumerate(table.itertuples(index=False)):
+        pose = np.eye(4)
+        pose[:3, 3] = [row.odo_x, row.odo_y, row.odo_z]
+        new = admitter.add(k, odometry_pose=pose, descriptor=descriptors[k])
+        factors += new
+        emitted_at += [k] * len(new)
+    tail = admitter.finish()
+    return factors + tail, emitted_at + [None] * len(tail), admitter, requests
+
+
+def batch_qcsa(tmp_path, fold, descriptors, table):
+    """Batch QCSA's factor set and per-query Z_q on the same scores, calibration and gate answers."""
+    scores, yaw = score_matrix(histogram_family(), descriptors, EXCLUSION)
+    score_file = ScoreFile.from_matrix("hist", "syn", "syn", EXCLUSION, scores, yaw, m=TOP_M)
+    proposals = qcsa_proposals([score_file], [fold], DELTA, SETTINGS)
+    clusters = motion_clusters(table[["ref_x", "ref_y", "ref_z"]].to_numpy(), cluster_size_m=CLUSTER_M)
+    no_pairs = np.zeros((0, 2), dtype=np.int64)
+    labels = ReferenceLabels(clusters, no_pairs, no_pairs, np.zeros(0, np.int64), np.zeros(0, np.int8))
+    inputs = SequenceInputs("syn", table, labels, score_file, gate_table(proposals))
+    factor_set = qcsa_factors(proposals, [inputs], [fold], delta=DELTA, gate_on=True, settings=SETTINGS,
+                              suppression_frames=SUPPRESSION, gate_config=GATE, cluster_size_m=CLUSTER_M)  # fmt: skip
+    _, best = query_segments(score_file, fold.hard_negative_llr, directions=SETTINGS.directions,
+                             horizon=SETTINGS.horizon)  # fmt: skip
+    return factor_set, best.z, proposals
+
+
+COMPARED = ["q", "t", "rank", "score", "yaw", "segment_id", "role", "fitness", "inlier_rmse", "passed",
+            "meas_x", "meas_y", "meas_yaw"]  # fmt: skip
+
+
+def test_streaming_factors_and_z_equal_the_batch(tmp_path):
+    descriptors, table = synthetic_inputs()
+    fold = fold_file(tmp_path)
+    batch, batch_z, proposals = batch_qcsa(tmp_path, fold, descriptors, table)
+    factors, emitted_at, admitter, requests = run_online(fold, descriptors, table)
+
+    np.testing.assert_array_equal(admitter.z, batch_z)  # bit for bit, -inf where a query has no segment
+    online_rows = factor_proposal_rows(factors, "syn")[COMPARED]
+    batch_rows = batch.factors[COMPARED]
+
+    def ordered(rows):
+        return rows.sort_values(["segment_id", "q", "t"]).reset_index(drop=True)
+
+    pd.testing.assert_frame_equal(ordered(online_rows), ordered(batch_rows), check_exact=True)
+    assert batch.counter("syn") == (admitter.n_query_groups, admitter.n_gate_evaluations)
+    # The case is not trivial: factors, gate rejections and suppressed representatives all occur.
+    assert 0 < (batch_z >= admitter.boundary).sum() < np.isfinite(batch_z).sum()  # a_delta decides
+    triggered = len(proposals)
+    assert len(factors) >= 5 and len(factors) < admitter.n_gate_evaluations < triggered
+    # Each pair is registered once (a pair two anchors share is evaluated twice), with the batch's initial yaw.
+    gated = {(r.query_id, r.database_id): r.init_yaw for r in requests}
+    assert len(gated) == len(requests) < batch.counter("syn")[1]
+    batch_yaw = proposals.drop_duplicates(["q", "t"]).set_index(["q", "t"])["yaw"]
+    assert batch_yaw.notna().all() and all(batch_yaw.loc[pair] == yaw for pair, yaw in gated.items())
+    # Latency: a factor of anchor q is emitted by keyframe q + n_max - 1; finish() only decides the tail.
+    n_max, n = SETTINGS.horizon[1], len(table)
+    for factor, k in zip(factors, emitted_at, strict=True):
+        assert (k is None and factor.anchor > n - n_max) or (k is not None and k - factor.anchor == n_max - 1)
+
+
+def test_top_m_selection_matches_the_batch_top_m():
+    rng = np.random.default_rng(2)
+    for length in (0, 1, 3, 4, 5, 50, 400):
+        row = rng.integers(0, 6, length).astype(np.float32)  # many ties
+        row[rng.random(length) < 0.1] = np.inf
+        for m in (1, 4, 7):
+            expected = np.full(m, -1)  # batch: inf is "none" too; the batch table is min(m, length) wide
+            expected[: min(m, length)] = top_m(row[None], m)[0][0] if length else []
+            np.testing.assert_array_equal(select_top_m(row, m), expected)
+
+
+def test_latency_is_n_max_minus_one_and_finish_flushes(tmp_path):
+    descriptors, table = synthetic_inputs()
+    _, _, admitter, _ = run_online(fold_file(tmp_path), descriptors, table)
+    assert len(admitter.z) == len(table)
+    fresh = Admitter(fold_file(tmp_path), histogram_family(), delta=DELTA, top_m=TOP_M, exclusion=EXCLUSION,
+                     horizon=SETTINGS.horizon, directions=SETTINGS.directions, representatives=["first"],
+                     suppression_frames=0, cluster_size_m=CLUSTER_M, gate_config=GATE, gate=lambda r: None)  # fmt: skip
+    for k in range(SETTINGS.horizon[1] + 2):
+        fresh.add(k, odometry_pose=np.eye(4), descriptor=descriptors[k])
+        assert len(fresh.z) == max(0, k - SETTINGS.horizon[1] + 2)  # query q decided when q + n_max - 1 arrives
+    fresh.finish()
+    assert len(fresh.z) == SETTINGS.horizon[1] + 2
+    with pytest.raises(RuntimeError, match="finish"):
+        fresh.add(99, odometry_pose=np.eye(4), descriptor=descriptors[0])
+
+
+def test_the_horizon_must_be_the_calibrations(tmp_path):
+    with pytest.raises(ValueError, match="horizon"):
+        Admitter(fold_file(tmp_path), histogram_family(), delta=DELTA, top_m=TOP_M, exclusion=EXCLUSION,
+                 horizon=(5, 9), directions=[1], representatives=["first"], suppression_frames=0,
+                 cluster_size_m=CLUSTER_M, gate_config=GATE)  # fmt: skip
+
+
+def test_gicp_gate_is_the_batch_registration():
+    scan = pillars(3)
+    moved = rotated(scan, 0.4) + [0.3, -0.2, 0.0]
+    gate = GicpGate(GATE)
+    online = gate(PairRequest("a", "b", -0.35, scan, moved))
+    batch = register(prepare_scan(scan, GATE), prepare_scan(moved, GATE), -0.35, GATE)
+    np.testing.assert_array_equal(online.transform, batch.transform)
+    assert (online.fitness, online.inlier_rmse) == (batch.fitness, batch.inlier_rmse)
+    assert online.fitness > 0.9  # the pillars realign: the pose of b in a's frame undoes the rotation
+    assert np.arctan2(online.transform[1, 0], online.transform[0, 0]) == pytest.approx(-0.4, abs=0.02)
+    again = gate(PairRequest("a", "b", -0.35, None, None))  # prepared scans are kept by keyframe id
+    np.testing.assert_array_equal(again.transform, online.transform)

@@ -1,0 +1,148 @@
+"""The long training run of the shipped checkpoints: bit-identical resume, early stopping, the written .pt and card."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from qcsa.config import KeyframeConfig
+from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint
+from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
+from qcsa.descriptors.learned.train_weights import TrainingSetup, train_family_weights
+from qcsa.descriptors.learned.training import ResumeError, ResumePoints, Validation, train
+from qcsa.descriptors.registry import build_descriptor
+from qcsa.io.sequence import load_sequence
+from qcsa.sim.generate import simulate_sequence
+from tests.synthetic_scans import default_params, pillars
+from tests.test_sim_world import tiny_simulation
+
+POSITIONS = np.column_stack([np.arange(0.0, 15.0, 0.5), np.zeros(30)])  # 30 keyframes every 0.5 m on a line
+SCANS = [lambda k=k: pillars(k, n=12, points_per_pillar=60) for k in range(len(POSITIONS))]
+
+
+def tiny_logg3d_params(steps: int) -> dict:
+    """LoGG3D-Net on 2 m voxels (tens per scan) with a small quadruplet batch; it has dropout, so resuming must
+    restore torch's random state too."""
+    params = default_params("logg3d_net") | {"voxel_m": 2.0, "batch_size": 8}
+    params["training"] |= {"steps": steps, "positives": 2, "negatives": 2, "negative_m": 3.0}
+    return params
+
+
+def tiny_logg3d(steps: int):
+    return build_descriptor("logg3d_net", tiny_logg3d_params(steps))
+
+
+def weight_sum(descriptor):
+    """A stand-in validation score that depends on the current weights (so the curves compare the networks)."""
+    return lambda: float(sum(p.detach().double().sum() for p in descriptor.network.parameters()))
+
+
+def states_equal(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_an_interrupted_run_resumes_to_the_same_weights(tmp_path):
+    straight = tiny_logg3d(6)
+    whole = train(
+        straight, SCANS, POSITIONS, threads=2, progress=False,
+        validation=Validation(weight_sum(straight), every=1, patience=100),
+        resume=ResumePoints(tmp_path / "straight.pt", every=3, identity="setup"),
+    )  # fmt: skip
+
+    interrupted = tiny_logg3d(6)
+    calls = []
+
+    def crash_at_step_4():
+        calls.append(1)
+        if len(calls) == 5:  # evaluations at steps 0, 1, 2, 3, then 4: interrupted after the step-3 checkpoint
+            raise KeyboardInterrupt
+        return weight_sum(interrupted)()
+
+    points = ResumePoints(tmp_path / "interrupted.pt", every=3, identity="setup")
+    with pytest.raises(KeyboardInterrupt):
+        train(interrupted, SCANS, POSITIONS, threads=1, progress=False,
+              validation=Validation(crash_at_step_4, every=1, patience=100), resume=points)  # fmt: skip
+    assert torch.load(points.path, weights_only=True)["step"] == 3
+
+    resumed = tiny_logg3d(6)
+    rest = train(resumed, SCANS, POSITIONS, threads=1, progress=False,
+                 validation=Validation(weight_sum(resumed), every=1, patience=100), resume=points)  # fmt: skip
+    assert rest.losses == whole.losses and len(whole.losses) == 6
+    assert rest.validation == whole.validation and rest.best_step == whole.best_step
+    assert states_equal(resumed.network.state_dict(), straight.network.state_dict())  # the best weights
+    last_straight = torch.load(tmp_path / "straight.pt", weights_only=True)
+    last_resumed = torch.load(points.path, weights_only=True)
+    assert last_straight["step"] == last_resumed["step"] == 6
+    assert states_equal(last_straight["model"], last_resumed["model"])  # the step-6 weights
+    assert last_straight["numpy_rng"] == last_resumed["numpy_rng"]
+    assert torch.equal(last_straight["torch_rng"], last_resumed["torch_rng"])
+
+    with pytest.raises(ResumeError, match="another|not other"):
+        train(tiny_logg3d(6), SCANS, POSITIONS, threads=1, progress=False,
+              resume=ResumePoints(points.path, every=3, identity="other"))  # fmt: skip
+
+
+def test_early_stopping_stops_at_the_patience_with_the_best_weights():
+    planted = iter([0.1, 0.3, 0.5, 0.4, 0.5, 0.45, 0.9, 0.95])  # steps 0..7; best 0.5 at step 2, then 3 without
+    descriptor = tiny_logg3d(10)
+    result = train(descriptor, SCANS, POSITIONS, threads=1, progress=False,
+                   validation=Validation(lambda: next(planted), every=1, patience=3))  # fmt: skip
+    assert result.stopped_early and result.best_step == 2
+    assert len(result.losses) == 5 and [step for step, _ in result.validation] == [0, 1, 2, 3, 4, 5]
+    two_steps = tiny_logg3d(2)
+    train(two_steps, SCANS, POSITIONS, threads=1, progress=False)
+    assert states_equal(descriptor.network.state_dict(), two_steps.network.state_dict())
+
+
+@pytest.fixture(scope="module")
+def weights_sequences(tmp_path_factory):
+    """Two training routes and one held-out route of one tiny training world (32x256 LiDAR)."""
+    folder = tmp_path_factory.mktemp("weights_training")
+    routes = {"wt1": {"seed": 31, "length_m": 30.0}, "wt2": {"seed": 33, "length_m": 30.0},
+              "wv1": {"seed": 32, "length_m": 60.0}}  # fmt: skip
+    sim = tiny_simulation(routes=routes)
+    keyframes = KeyframeConfig(min_translation_m=0.5, min_rotation_deg=20.0)
+    for name in routes:
+        simulate_sequence(sim, keyframes, name, sim.world.seed + 1000, folder / name, progress=False)
+    return {name: folder / name for name in routes}
+
+
+def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, weights_sequences):
+    params = tiny_logg3d_params(4)
+    params.pop("threads")  # the rule's
+    entry = {"kind": "logg3d_net", "params": params}
+    setup = TrainingSetup(
+        family="logg3d_net", entry=entry, training_sequences=["wt1", "wt2"], validation_sequences=["wv1"],
+        eval_every=2, patience=5, checkpoint_every=2, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
+        data={"note": "tiny"},
+    )  # fmt: skip
+    weights, card_path = tmp_path / "weights" / "logg3d_net.pt", tmp_path / "weights" / "logg3d_net.json"
+    card = train_family_weights(
+        setup, weights_sequences, weights_path=weights, card_path=card_path,
+        resume_path=tmp_path / "resume" / "logg3d_net.pt", threads=1, command="test", progress=False,
+    )  # fmt: skip
+    assert json.loads(card_path.read_text()) == card
+    assert card["file"]["sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
+    assert card["file"]["bytes"] == weights.stat().st_size
+    assert card["steps"] == 4 and [step for step, _ in card["validation"]] == [0, 2, 4]
+    assert card["data"]["training"] == {"wt1": len(load_sequence(weights_sequences["wt1"])),
+                                        "wt2": len(load_sequence(weights_sequences["wt2"]))}  # fmt: skip
+    assert card["best_recall_at_1"] == max(recall for _, recall in card["validation"])
+    state, training_record = read_checkpoint(weights)
+    assert training_record is None  # a bare state dict, the form of a released file
+    network = LoGG3DNet()
+    origin = load_strict(network, weights)
+    assert origin.sha256 == card["file"]["sha256"] and origin.text.startswith("released logg3d_net.pt")
+    assert states_equal(network.state_dict(), state)
+    retrained = TrainingSetup.model_validate(setup.model_dump())
+    assert retrained.config_hash() == setup.config_hash()
+    assert retrained.model_copy(update={"checkpoint_every": 7}).config_hash() == setup.config_hash()
+    assert retrained.model_copy(update={"patience": 7}).config_hash() != setup.config_hash()
+    # The file holds the best validation's weights (kept in the resume checkpoint), not the last step's.
+    resume = torch.load(tmp_path / "resume" / "logg3d_net.pt", weights_only=True)
+    assert resume["best_step"] == card["best_step"] and states_equal(resume["best_model"], state)
+    shipped = build_descriptor("logg3d_net", {**params, "threads": 1, "weights": str(weights)})
+    scans = [load_sequence(weights_sequences["wv1"]).scans.load(k) for k in range(5)]
+    assert shipped.extract(scans, 1)[0].shape == (5, 256)

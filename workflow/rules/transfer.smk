@@ -1,0 +1,211 @@
+# Fixed-transfer validation, evaluation (paper Sec. V-E, Table VI `helipr_fixed`; qcsa.transfer_evaluation): the
+# library calibration fitted on all evaluation sequences, the transfer sequences' descriptors (the library's
+# extraction, parameters and weights), cross-sequence scores, QCSA's gate requests, the gate, the five policies'
+# counts and the table. Every threshold is the library's (qcsa, llr_tests, gate, calibration/.../all.npz); of
+# `transfer:` only evaluation.segment_steps is read. Needs common.smk, calibration.smk (CALIBRATION_KEYS),
+# descriptors.smk (EXTRACT_CODE, SCORE_CODE) and transfer_data.smk; included only when `transfer:` is set.
+
+# The library calibration every transfer job reads: fitted on all evaluation sequences at the main horizon.
+LIBRARY_CALIBRATION = f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/all.npz"
+TRANSFER_QCSA = qcsa_settings("delta", "horizon", "directions", "representatives")
+TRANSFER_EVALUATION = config["transfer"]["evaluation"]
+
+
+rule library_calibration_all:
+    """The LLR maps and hard-negative query maxima of one descriptor fitted on every library evaluation sequence."""
+    input:
+        # Sequence order is params.sequences for both lists (as the LOSO calibration rule).
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+    output:
+        f"{RESULTS}/calibration/{{descriptor}}/{{horizon}}/all.npz",
+    log:
+        f"{LOGS}/library_calibration_all/{{descriptor}}/{{horizon}}.log",
+    benchmark:
+        f"{BENCHMARKS}/library_calibration_all/{{descriptor}}/{{horizon}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=score_files_mem_mb,
+        runtime=10,
+    params:
+        sequences=SEQUENCES,
+        qcsa=lambda wc: qcsa_settings(*CALIBRATION_KEYS, horizon=HORIZONS[wc.horizon]),
+        llr_tests=config["llr_tests"],
+        labels=config["labels"],
+        code=code("transfer_calibration.py"),
+    script:
+        "../scripts/transfer_calibration.py"
+
+
+rule transfer_descriptors:
+    """One descriptor per keyframe of a transfer sequence: the library's extraction job and weights."""
+    input:
+        unpack(descriptor_weights),
+        keyframes=f"{TRANSFER}/sequences/{{tseq}}/keyframes.parquet",
+        scans=f"{TRANSFER}/sequences/{{tseq}}/scans",
+    output:
+        descriptors=f"{TRANSFER}/descriptors/{{descriptor}}/{{tseq}}.npy",
+        timing=f"{TRANSFER}/descriptors/{{descriptor}}/{{tseq}}.timing.json",
+    log:
+        f"{LOGS}/transfer_descriptors/{{descriptor}}/{{tseq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/transfer_descriptors/{{descriptor}}/{{tseq}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: descriptor_threads
+    resources:
+        mem_mb=1800,
+        runtime=20,
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        code=lambda wc: descriptor_code(EXTRACT_CODE, wc.descriptor),
+    script:
+        "../scripts/extract_descriptors.py"
+
+
+rule transfer_scores:
+    """Every keyframe of the query sequence against every keyframe of the database sequence (cross-sequence)."""
+    input:
+        queries=f"{TRANSFER}/descriptors/{{descriptor}}/{{query_seq}}.npy",
+        database=f"{TRANSFER}/descriptors/{{descriptor}}/{{database_seq}}.npy",
+    output:
+        scores=f"{TRANSFER}/scores/{{descriptor}}/{{query_seq}}__{{database_seq}}.npz",
+        timing=f"{TRANSFER}/scores/{{descriptor}}/{{query_seq}}__{{database_seq}}.timing.json",
+    log:
+        f"{LOGS}/transfer_scores/{{descriptor}}/{{query_seq}}__{{database_seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/transfer_scores/{{descriptor}}/{{query_seq}}__{{database_seq}}.tsv"
+    wildcard_constraints:
+        query_seq="|".join(TRANSFER_SEQUENCES),
+        database_seq="|".join(TRANSFER_SEQUENCES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 2
+    resources:
+        mem_mb=score_matrix_mem_mb,
+        runtime=10,
+    params:
+        entry=lambda wc: config["descriptors"][wc.descriptor],
+        retrieval=config["retrieval"],
+        code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
+    script:
+        "../scripts/score_matrix.py"
+
+
+rule transfer_proposals:
+    """QCSA's representatives of the query anchors that reach the library's a_delta: the gate's requests."""
+    input:
+        scores=f"{TRANSFER}/scores/{{descriptor}}/{{query}}__{{database}}.npz",
+        anchors=transfer_anchors_file("{query}", "{database}"),
+        calibration=LIBRARY_CALIBRATION,
+    output:
+        f"{TRANSFER}/proposals/{{descriptor}}/{{query}}__{{database}}.parquet",
+    log:
+        f"{LOGS}/transfer_proposals/{{descriptor}}/{{query}}__{{database}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        qcsa=TRANSFER_QCSA,
+        retrieval=config_keys("retrieval", "top_m"),
+        evaluation=TRANSFER_EVALUATION,
+        code=code("transfer_proposals.py"),
+    script:
+        "../scripts/transfer_proposals.py"
+
+
+rule transfer_gate:
+    """G-ICP registration of QCSA's cross-sequence requests not yet in the cache, and the gate table."""
+    input:
+        proposals=f"{TRANSFER}/proposals/{{descriptor}}/{{query}}__{{database}}.parquet",
+        query_scans=f"{TRANSFER}/sequences/{{query}}/scans",
+        database_scans=f"{TRANSFER}/sequences/{{database}}/scans",
+    output:
+        f"{TRANSFER}/gate/{{descriptor}}/{{query}}__{{database}}.parquet",
+    log:
+        f"{LOGS}/transfer_gate/{{descriptor}}/{{query}}__{{database}}.log",
+    benchmark:
+        f"{BENCHMARKS}/transfer_gate/{{descriptor}}/{{query}}__{{database}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=20,
+    params:
+        gate=GATE_SETTINGS,
+        cache_dir=transfer_gate_cache_dir,
+        code=code("transfer_gate.py"),
+    script:
+        "../scripts/transfer_gate.py"
+
+
+rule transfer_outcome:
+    """The five Table VI policies on one evaluation and family: accepted, TP/FP and hard-negative counts."""
+    input:
+        scores=f"{TRANSFER}/scores/{{descriptor}}/{{query}}__{{database}}.npz",
+        anchors=transfer_anchors_file("{query}", "{database}"),
+        calibration=LIBRARY_CALIBRATION,
+        gate=f"{TRANSFER}/gate/{{descriptor}}/{{query}}__{{database}}.parquet",
+    output:
+        f"{TRANSFER}/outcomes/{{descriptor}}/{{query}}__{{database}}.json",
+    log:
+        f"{LOGS}/transfer_outcome/{{descriptor}}/{{query}}__{{database}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        qcsa=TRANSFER_QCSA,
+        retrieval=config_keys("retrieval", "top_m"),
+        evaluation=TRANSFER_EVALUATION,
+        llr_tests=config["llr_tests"],
+        gate=GATE_SETTINGS,
+        code=code("transfer_outcome.py"),
+    script:
+        "../scripts/transfer_outcome.py"
+
+
+rule helipr_fixed_table:
+    """Table VI: the policies aggregated over the families and evaluations (per-family rows in the CSV)."""
+    input:
+        expand(
+            f"{TRANSFER}/outcomes/{{descriptor}}/{{evaluation}}.json",
+            descriptor=DESCRIPTORS,
+            evaluation=TRANSFER_EVALUATIONS,
+        ),
+    output:
+        tex=f"{PAPER_TABLES}/helipr_fixed.tex",
+        csv=report(
+            f"{RESULTS}/tables/helipr_fixed.csv",
+            caption="../../report/helipr_fixed.rst",
+            category="Table VI: fixed transfer",
+            subcategory="Table",
+            labels={"item": "table"},
+        ),
+    log:
+        f"{LOGS}/helipr_fixed_table.log",
+    conda:
+        "../envs/qcsa.yaml"
+    params:
+        dataset=DATASET,
+        pairs=TRANSFER_PAIRS,
+        descriptors=DESCRIPTORS,
+        qcsa=TRANSFER_QCSA,
+        evaluation=TRANSFER_EVALUATION,
+        llr_tests=config["llr_tests"],
+        gate=GATE_SETTINGS,
+        code=code("transfer_table.py"),
+    script:
+        "../scripts/transfer_table.py"
+
+
+localrules:
+    helipr_fixed_table,

@@ -1,0 +1,58 @@
+# Fixed-transfer validation data (paper Sec. V-E, Table VI): the bridge sequences and the anchors of each
+# evaluation. Simulated from the bridge world of `transfer:` (qcsa.sim.bridge); anchors: qcsa.transfer_anchors.
+# Included only when `transfer:` is set (TRANSFER_STUDY, common.smk).
+
+
+wildcard_constraints:
+    tseq="|".join(TRANSFER_SEQUENCES),
+    query="|".join(TRANSFER_SEQUENCES),
+    database="|".join(TRANSFER_SEQUENCES),
+
+
+rule simulate_transfer_sequence:
+    """Ray-cast one sequence of the bridge world (keyframes every anchors.trajectory_spacing_m)."""
+    output:
+        keyframes=f"{RESULTS}/transfer/sequences/{{tseq}}/keyframes.parquet",
+        scans=directory(f"{RESULTS}/transfer/sequences/{{tseq}}/scans"),
+    log:
+        f"{LOGS}/simulate_transfer_sequence/{{tseq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/simulate_transfer_sequence/{{tseq}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    params:
+        world=config["transfer"]["world"],
+        drive=config["transfer"]["drive"],
+        route_spec=lambda wc: config["transfer"]["routes"][wc.tseq],
+        trajectory_spacing_m=config["transfer"]["anchors"]["trajectory_spacing_m"],
+        lidar=config["simulation"]["lidar"],
+        odometry=config["simulation"]["odometry"],
+        code=code("simulate_transfer_sequence.py"),
+    script:
+        "../scripts/simulate_transfer_sequence.py"
+
+
+rule transfer_anchors:
+    """Query anchors, database anchors and positive / hard-negative anchor pairs of one evaluation."""
+    input:
+        query=f"{RESULTS}/transfer/sequences/{{query}}/keyframes.parquet",
+        database=f"{RESULTS}/transfer/sequences/{{database}}/keyframes.parquet",
+    output:
+        transfer_anchors_file("{query}", "{database}"),
+    log:
+        f"{LOGS}/transfer_anchors/{{query}}__{{database}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    params:
+        anchors=config["transfer"]["anchors"],
+        code=code("transfer_anchors.py"),
+    script:
+        "../scripts/transfer_anchors.py"
+
+
+localrules:
+    transfer_anchors,

@@ -1,0 +1,21 @@
+"""The G-ICP gate of one transfer evaluation and family: QCSA's cross-sequence requests through the cache."""
+
+from qcsa.admission.proposals import read_proposals
+from qcsa.config import GateConfig
+from qcsa.gate import write_gate_table
+from qcsa.transfer_gate import transfer_gate
+
+from script_logging import log_to_rule_log
+
+log = log_to_rule_log(snakemake)
+inputs, params = snakemake.input, snakemake.params
+config = GateConfig.model_validate(params.gate)
+run = transfer_gate(
+    read_proposals(inputs.proposals), inputs.query_scans, inputs.database_scans, params.cache_dir, config,
+    num_threads=snakemake.threads,
+)  # fmt: skip
+log.info(
+    "gate counter: requested %d, newly registered %d, reused %d, stale dropped %d, cache size %d",
+    run.n_requested, run.n_registered, run.n_reused, run.n_stale, run.cache_size,
+)  # fmt: skip
+write_gate_table(run.table, snakemake.output[0])
