@@ -34,6 +34,8 @@ sweeps:
 # A 100 m bridge of five 20 m spans; the four sequences (the default names: mappings merge) drive 70-85 m.
 transfer:
   world: {length_m: 100.0, span_length_m: 20.0, n_signs: 2, n_gantries: 1, n_landmarks: 1}
+  # One evaluation (the default has four), so only bridge01 and bridge02 are simulated.
+  pairs: [[bridge01, bridge02]]
   routes:
     bridge01: {start_m: 5.0, length_m: 80.0, vehicles: 3, parked_vehicles: 0}
     bridge02: {start_m: 10.0, length_m: 75.0, vehicles: 4, parked_vehicles: 1}

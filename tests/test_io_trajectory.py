@@ -1,9 +1,11 @@
-"""Pose files and poses at scan stamps: TUM/KITTI reading, linear + SLERP interpolation, the joined reader."""
+"""Pose files and poses at scan stamps: TUM/KITTI reading (checked against evo), linear + SLERP interpolation, the
+joined reader."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
+from evo.tools import file_interface
 from scipy.spatial.transform import Rotation, Slerp
 
 from qcsa.io.errors import SequenceFormatError
@@ -16,9 +18,9 @@ from qcsa.io.trajectory import (
     ns_to_seconds,
     poses_at_scans,
     poses_to_matrices,
+    read_kitti_poses,
     read_trajectory,
     read_tum,
-    slerp,
     write_tum,
 )
 from qcsa.poses import yaw_to_quaternion
@@ -91,16 +93,55 @@ def test_interpolation_hand_case():
     assert inside.all()
 
 
-def test_slerp_matches_scipy_and_takes_the_short_arc():
+def test_interpolation_takes_the_short_arc_in_the_stored_hemisphere():
+    # Yaw 0 deg to yaw 350 deg (stored with qw < 0): halfway is yaw -5 deg, not 175 deg, with qw > 0 as stored before.
+    waypoints = _poses(np.zeros((2, 3)), yaw_to_quaternion(np.deg2rad([0, 350])))
+    assert waypoints[1, 3] < 0
+    poses, _ = interpolate(Trajectory(Path("arc.tum"), np.array([0.0, 1.0]), waypoints), np.array([0.5]), 1.0)
+    np.testing.assert_allclose(poses[0, 3:], yaw_to_quaternion(np.deg2rad([-5.0]))[0], atol=1e-12)
+
+
+def test_interpolation_is_slerp_with_the_sign_of_the_pose_before():
     rotations = Rotation.random(50, random_state=3)
     q = rotations.as_quat(scalar_first=True)
     q[1::2] *= -1  # same rotations, opposite hemisphere
-    weights = np.random.default_rng(4).random(49)
-    ours = slerp(q[:-1], q[1:], weights)
     times = np.arange(50.0)
-    reference = Slerp(times, rotations)(times[:-1] + weights).as_quat(scalar_first=True)
-    np.testing.assert_allclose(np.abs(np.sum(ours * reference, axis=1)), 1.0, atol=1e-9)
-    np.testing.assert_allclose(slerp(q[:1], q[:1], np.array([0.3])), q[:1], atol=1e-12)
+    stamps = times[:-1] + np.random.default_rng(4).random(49)
+    trajectory = Trajectory(Path("random.tum"), times, _poses(np.zeros((50, 3)), q))
+    poses, inside = interpolate(trajectory, stamps, 1.0)
+    reference = Slerp(times, rotations)(stamps).as_quat(scalar_first=True)
+    np.testing.assert_allclose(np.abs(np.sum(poses[:, 3:] * reference, axis=1)), 1.0, atol=1e-12)
+    assert inside.all() and (np.sum(poses[:, 3:] * q[:-1], axis=1) > 0).all()
+    # At the first stamp the stored quaternion itself; a one-pose trajectory holds its pose at its stamp.
+    np.testing.assert_array_equal(interpolate(trajectory, times[:1], 1.0)[0][0, 3:], q[0])
+    single = Trajectory(Path("one.tum"), times[:1], trajectory.poses[:1])
+    np.testing.assert_array_equal(interpolate(single, np.array([0.0, 0.5]), 1.0)[0][0], trajectory.poses[0])
+
+
+def test_tum_reader_agrees_with_evo(tmp_path):
+    rng = np.random.default_rng(5)
+    stamps = 1.6e9 + np.cumsum(rng.uniform(0.05, 0.15, 30))
+    quaternions = Rotation.random(30, random_state=6).as_quat(scalar_first=True)
+    quaternions[::3] *= -1  # both signs of qw, kept as stored
+    table = np.column_stack([stamps, rng.normal(0, 50, (30, 3)), quaternions[:, [1, 2, 3, 0]]])
+    np.savetxt(tmp_path / "t.tum", table, fmt="%.17g", header="timestamp tx ty tz qx qy qz qw")
+    ours = read_tum(tmp_path / "t.tum")
+    theirs = file_interface.read_tum_trajectory_file(tmp_path / "t.tum")
+    np.testing.assert_array_equal(ours.stamps, theirs.timestamps)
+    np.testing.assert_array_equal(ours.poses[:, :3], theirs.positions_xyz)
+    np.testing.assert_allclose(ours.poses[:, 3:], theirs.orientations_quat_wxyz, atol=1e-12)
+
+
+def test_kitti_reader_agrees_with_evo(tmp_path):
+    rng = np.random.default_rng(7)
+    matrices = np.stack([euler_pose_matrix(*rng.normal(0, 100, 3), *rng.uniform(-180, 180, 3)) for _ in range(30)])
+    np.savetxt(tmp_path / "poses.txt", matrices[:, :3].reshape(30, 12), fmt="%.17g")
+    theirs = file_interface.read_kitti_poses_file(tmp_path / "poses.txt")
+    np.testing.assert_array_equal(read_kitti_poses(tmp_path / "poses.txt"), np.stack(theirs.poses_se3))
+    ours = read_trajectory(tmp_path / "poses.txt", "kitti").poses
+    np.testing.assert_array_equal(ours[:, :3], theirs.positions_xyz)
+    # One rotation, two signs of its quaternion: ours has qw >= 0.
+    np.testing.assert_allclose(np.abs(np.sum(ours[:, 3:] * theirs.orientations_quat_wxyz, axis=1)), 1.0, atol=1e-12)
 
 
 def test_scans_outside_the_time_range_are_dropped():

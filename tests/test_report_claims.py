@@ -10,9 +10,11 @@ from qcsa.report.claims import (
     FINDINGS,
     NOT_BUILT,
     TABLE_SOURCES,
+    Claim,
     claim_rows,
     claims_caption,
     claims_latex,
+    grouped_by_table,
     robust_backend_findings,
     write_claims,
 )
@@ -195,6 +197,14 @@ FLIPS = [
     ("runtime", "QCSA's expected", "runtime", {"descriptor": "Aggregate", "policy": "qcsa"}, "verifier_ms_q", 230.0),
     ("runtime", "On the aliasing-heavy", "runtime", {"descriptor": "Aggregate", "policy": "qcsa"}, "gicp_q", 1.2),
 ]
+
+
+def test_grouping_puts_each_tables_claims_in_one_block_in_first_seen_order():
+    claims = tuple(Claim(table, f"c{i}", "", None) for i, table in enumerate(["I", "II", "VI", "I", "III-D", "II"]))
+    grouped = grouped_by_table(claims)
+    assert [(c.table, c.text) for c in grouped] == [
+        ("I", "c0"), ("I", "c3"), ("II", "c1"), ("II", "c5"), ("VI", "c2"), ("III-D", "c4"),
+    ]  # fmt: skip
 
 
 def test_every_claim_has_a_flip():

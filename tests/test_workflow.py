@@ -75,6 +75,25 @@ def test_qcsa_tables_are_written(finished_run):
     assert (finished_run / "results" / "library_test" / "figures" / "delta_sweep.png").is_file()
 
 
+def test_table_vi_and_the_robust_back_ends_are_written(finished_run):
+    tables = finished_run / "results" / "library_test" / "tables"
+    transfer = pd.read_csv(tables / "helipr_fixed.csv")
+    aggregate = transfer[transfer["descriptor"] == "Aggregate"].set_index("policy")
+    assert list(aggregate.index) == ["top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa"]
+    # Top1 accepts every query group; Top1@same-Acc keeps QCSA's count; accepted = TP + FP everywhere.
+    assert aggregate.loc["top1", "acc"] > 0
+    assert aggregate.loc["top1_same_acc", "acc"] == aggregate.loc["qcsa", "acc"]
+    assert (transfer["acc"] == transfer["tp"] + transfer["fp"]).all()
+    assert set(transfer["evaluation"]) == {"bridge01__bridge02", "all"}  # config/test.yaml's one pair
+    robust = pd.read_csv(tables / "robust_backends.csv")
+    studied = robust[robust["policy"] != "odometry"]
+    assert set(studied["policy"]) == {"qcsa", "top1", "seqslam"}
+    assert {"gaussian", "gnc_tls", "pcm"} <= set(studied["backend"])
+    assert (studied["kept"] <= studied["factors"]).all()
+    claims = pd.read_csv(tables / "claims.csv")
+    assert not claims.loc[claims["table"] == "VI", "ours"].str.contains("table not built").any()
+
+
 def test_bad_config_fails_before_any_job(tmp_path):
     result = snakemake(tmp_path, "all", "--config", "qcsa={delta: high}")
     assert result.returncode != 0

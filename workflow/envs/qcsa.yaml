@@ -17,8 +17,6 @@ dependencies:
       - small_gicp==1.0.1
       - snakemake==9.27.1
       - torch==2.13.0
-      - scikit-learn==1.9.1
-      - seaborn==0.13.2
       - matplotlib==3.11.2
       - tqdm==4.70.1
       - pydantic==2.14.4

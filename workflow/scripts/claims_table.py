@@ -3,7 +3,15 @@
 import pandas as pd
 
 from qcsa.config import QcsaConfig
-from qcsa.report.claims import CLAIMS, FINDINGS, claim_rows, claims_caption, robust_backend_findings, write_claims
+from qcsa.report.claims import (
+    CLAIMS,
+    FINDINGS,
+    claim_rows,
+    claims_caption,
+    grouped_by_table,
+    robust_backend_findings,
+    write_claims,
+)  # fmt: skip
 
 from script_logging import log_to_rule_log
 
@@ -13,7 +21,7 @@ qcsa = QcsaConfig.model_validate(params.qcsa)
 # Inputs are named after the tables (qcsa.report.claims.TABLE_SOURCES); tables not built are absent.
 tables = {name: pd.read_csv(path) for name, path in snakemake.input.items()}
 log.info("tables: %s", ", ".join(tables))
-rows = claim_rows(tables, CLAIMS + FINDINGS + robust_backend_findings())
+rows = claim_rows(tables, grouped_by_table(CLAIMS + FINDINGS + robust_backend_findings()))
 with pd.option_context("display.width", 250, "display.max_columns", None, "display.max_colwidth", 60):
     log.info("\n%s", rows.to_string(index=False))
 write_claims(

@@ -9,12 +9,12 @@ import json
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from qcsa.descriptors.base import require_finite
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
+from qcsa.progress import progress_bar
 
 from script_logging import log_to_rule_log
 
@@ -22,7 +22,7 @@ log = log_to_rule_log(snakemake)
 entry = snakemake.params.entry
 descriptor = build_descriptor(entry["kind"], entry["params"])
 sequence = load_sequence(Path(snakemake.input.keyframes).parent)
-scans = (sequence.scans.load(k) for k in tqdm(range(len(sequence)), desc=snakemake.wildcards.descriptor))
+scans = (sequence.scans.load(k) for k in progress_bar(range(len(sequence)), desc=snakemake.wildcards.descriptor))
 origin = None
 if isinstance(descriptor, LearnedDescriptor):
     origin = descriptor.load_weights(snakemake.input.weights)

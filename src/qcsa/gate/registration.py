@@ -43,11 +43,11 @@ from typing import Any, Protocol
 import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
-from tqdm import tqdm
 
 from qcsa.config import GateConfig
 from qcsa.gate.table import TRANSFORM_COLUMNS, registration_settings, unique_requests
 from qcsa.io.scans import ScanStore
+from qcsa.progress import progress_bar
 
 # Covariance neighbourhoods of the two libraries' own G-ICP preprocessing.
 SMALL_GICP_NEIGHBOURS = 10
@@ -235,7 +235,7 @@ def gate_pairs(
     """Register every unique (q, t) of ``pairs`` (M, 2) with yaws (M,); the gate table (GATE_COLUMNS).
 
     Scans are loaded and preprocessed once each and released after their last
-    pair. Rows are sorted by (q, t). A tqdm bar on stderr shows the progress.
+    pair. Rows are sorted by (q, t). A progress bar on stderr (qcsa.progress) shows the progress.
     """
     pairs, init_yaw = unique_requests(pairs, init_yaw, len(scans))
     last_use = np.full(len(scans), -1, dtype=np.int64)
@@ -251,7 +251,7 @@ def gate_pairs(
         return prepared[k]
 
     results = []
-    bar = tqdm(
+    bar = progress_bar(
         zip(pairs, init_yaw), total=len(pairs), desc=f"G-ICP gate ({config.backend})", disable=not progress
     )
     for i, ((q, t), yaw) in enumerate(bar):

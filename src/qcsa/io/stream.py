@@ -21,11 +21,11 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.reader import Frame, SequenceReader
 from qcsa.io.trajectory import Trajectory, matrices_to_poses, poses_at_scans, poses_to_matrices
+from qcsa.progress import progress_bar
 
 
 def record_file_error(path: Path, dtype: np.dtype) -> str | None:
@@ -148,8 +148,8 @@ class StampedScanReader(SequenceReader):
             raise ValueError(f"{self.source}: frames requested that have no reference or odometry pose")
         if (np.diff(frame_ids) <= 0).any():
             raise ValueError(f"{self.source}: frame ids must be increasing")
-        scans = self.raw_scans(frame_ids)
-        for row, frame_id, points in zip(rows, frame_ids, tqdm(scans, total=len(frame_ids), desc="scans", unit="scan")):
+        scans = progress_bar(self.raw_scans(frame_ids), total=len(frame_ids), desc="scans", unit="scan")
+        for row, frame_id, points in zip(rows, frame_ids, scans):
             yield Frame(int(frame_id), float(stamps[row]), clean_points(points, self.voxel_m), ref[row], odo[row])
 
 
@@ -175,7 +175,7 @@ def kiss_icp_trajectory(
     stamps = reader.scan_stamps()
     matrices = np.empty((len(stamps), 4, 4))
     scans = reader.scans(np.arange(len(stamps)))
-    for i, points in enumerate(tqdm(scans, total=len(stamps), desc="kiss-icp", unit="scan")):
+    for i, points in enumerate(progress_bar(scans, total=len(stamps), desc="kiss-icp", unit="scan")):
         odometry.register_frame(points.astype(np.float64), np.array([]))
         matrices[i] = odometry.last_pose
     return Trajectory(reader.source, stamps, matrices_to_poses(matrices))

@@ -4,8 +4,9 @@ A :class:`Trajectory` holds sensor poses ``(x, y, z, qw, qx, qy, qz)`` (metres, 
 quaternions) either with stamps in seconds (TUM-style files) or without (KITTI pose files:
 one pose per scan of the stream, in order). :func:`poses_at_scans` gives the pose of every
 scan: a stamped trajectory is interpolated at the scan stamps, linearly in position and by
-SLERP in rotation; scans outside its time range are dropped (and counted by the caller), and
-a scan inside the range whose nearest trajectory pose is farther than the tolerance is an error.
+SLERP in rotation (scipy's :class:`~scipy.spatial.transform.Slerp`, along the shorter arc); scans
+outside its time range are dropped (and counted by the caller), and a scan inside the range
+whose nearest trajectory pose is farther than the tolerance is an error.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from qcsa.io.errors import SequenceFormatError
 from qcsa.poses import quaternion_to_matrix
@@ -201,22 +202,6 @@ def write_tum(path: str | Path, stamps: np.ndarray, poses: np.ndarray) -> None:
 # --------------------------------------------------------------------------- interpolation
 
 
-def slerp(q0: np.ndarray, q1: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """Spherical linear interpolation between (N, 4) unit quaternions at (N,) weights in [0, 1]."""
-    q0, q1 = np.asarray(q0, dtype=np.float64), np.asarray(q1, dtype=np.float64)
-    weight = np.asarray(weight, dtype=np.float64)[:, None]
-    dot = np.sum(q0 * q1, axis=1, keepdims=True)
-    q1 = np.where(dot < 0, -q1, q1)  # the shorter arc
-    angle = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
-    sin = np.sin(angle)
-    tiny = sin < 1e-9  # (nearly) equal rotations: linear interpolation is exact to rounding
-    safe = np.where(tiny, 1.0, sin)
-    a = np.where(tiny, 1.0 - weight, np.sin((1.0 - weight) * angle) / safe)
-    b = np.where(tiny, weight, np.sin(weight * angle) / safe)
-    q = a * q0 + b * q1
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
 def interpolate(trajectory: Trajectory, stamps: np.ndarray, tolerance_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(poses (N, 7), inside (N,)) of a stamped trajectory at scan ``stamps`` (s).
 
@@ -241,7 +226,14 @@ def interpolate(trajectory: Trajectory, stamps: np.ndarray, tolerance_s: float) 
     span = times[after] - times[before]
     weight = np.divide(t - times[before], span, out=np.zeros_like(t), where=span > 0)
     position = poses[before, :3] + weight[:, None] * (poses[after, :3] - poses[before, :3])
-    result[inside] = np.column_stack([position, slerp(poses[before, 3:], poses[after, 3:], weight)])
+    if len(times) == 1:  # Slerp needs two rotations; every scan inside lies at the one stamp
+        quaternions = poses[before, 3:]
+    else:
+        rotations = Rotation.from_quat(poses[:, 3:], scalar_first=True)
+        quaternions = Slerp(times, rotations)(t).as_quat(scalar_first=True)
+        # The sign (the rotation is the same): the hemisphere of the stored quaternion of the pose before the scan.
+        quaternions *= np.where(np.sum(quaternions * poses[before, 3:], axis=1) < 0, -1.0, 1.0)[:, None]
+    result[inside] = np.column_stack([position, quaternions])
     return result, inside
 
 

@@ -428,6 +428,13 @@ FINDINGS = (
 )  # fmt: skip
 
 
+def grouped_by_table(claims: tuple[Claim, ...]) -> tuple[Claim, ...]:
+    """``claims`` reordered so that each table's claims form one block, tables in order of first appearance
+    (stable: a finding joins the block of its table's paper claims)."""
+    order = {table: i for i, table in enumerate(dict.fromkeys(claim.table for claim in claims))}
+    return tuple(sorted(claims, key=lambda claim: order[claim.table]))
+
+
 def _holds_text(holds: bool | None) -> str:
     return "n.a." if holds is None else "yes" if holds else "no"
 

@@ -19,11 +19,27 @@ class Column:
     latex: bool = False  # the column's text is LaTeX already (e.g. "$\\delta$"): written unescaped
 
 
+# Every character LaTeX treats specially in text, and the text-mode command that prints it.
+LATEX_ESCAPES = str.maketrans(
+    {
+        "\\": r"\textbackslash{}",
+        "&": r"\&",
+        "%": r"\%",
+        "$": r"\$",
+        "#": r"\#",
+        "_": r"\_",
+        "{": r"\{",
+        "}": r"\}",
+        "~": r"\textasciitilde{}",
+        "^": r"\textasciicircum{}",
+    }
+)
+
+
 def escape_latex(text: str) -> str:
-    """Text with the LaTeX special characters of table cells escaped."""
-    for char, replacement in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#")):
-        text = text.replace(char, replacement)
-    return text
+    """Plain text (a cell value, a name inside a caption) with every LaTeX special character escaped, in one pass
+    so the braces of ``\\textbackslash{}`` are not escaped again."""
+    return text.translate(LATEX_ESCAPES)
 
 
 def format_cell(value, fmt: str) -> str:

@@ -56,12 +56,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from qcsa.config import BridgeDriveConfig, BridgeWorldConfig, LidarConfig, OdometryConfig, TransferRouteSpec
 from qcsa.io.scans import RangeImageWriter
 from qcsa.io.sequence import keyframe_table, write_keyframes
 from qcsa.poses import path_length
+from qcsa.progress import progress_bar
 from qcsa.sim.generate import KISS_STREAM, ODOMETRY_STREAM
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry
@@ -403,7 +403,7 @@ def simulate_transfer_sequence(
         )
     out_dir.mkdir(parents=True, exist_ok=True)
     writer = RangeImageWriter(out_dir / "scans", len(index), lidar.elevation, lidar.azimuth)
-    for k, frame in enumerate(tqdm(index, desc=f"ray-cast {name}", unit="scan", disable=not progress)):
+    for k, frame in enumerate(progress_bar(index, desc=f"ray-cast {name}", unit="scan", disable=not progress)):
         writer.write(k, lidar.scan(route.poses[frame], np.random.default_rng([spec.seed, k])))
     writer.close()
     table = keyframe_table(

@@ -20,12 +20,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from qcsa.config import KeyframeConfig, SimulationConfig
 from qcsa.io.keyframes import require_keyframes, select_keyframes
 from qcsa.io.scans import RangeImageWriter
 from qcsa.io.sequence import keyframe_table, write_keyframes
+from qcsa.progress import progress_bar
 from qcsa.sim.lidar import RaycastLidar, mesh_scene
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry
 from qcsa.sim.route import Route, draw_route, sensor_poses
@@ -123,7 +123,7 @@ def simulate_sequence(
     writer = RangeImageWriter(out_dir / "scans", len(index), lidar.elevation, lidar.azimuth)
     dynamic = sim.world.dynamic
     scenes = {}  # epoch -> ray-casting scene of its people and carts
-    for k, frame in enumerate(tqdm(index, desc=f"ray-cast {name}", unit="scan", disable=not progress)):
+    for k, frame in enumerate(progress_bar(index, desc=f"ray-cast {name}", unit="scan", disable=not progress)):
         scene = None
         if dynamic.n_people + dynamic.n_carts > 0:
             epoch = int(route.stamps[frame] // dynamic.epoch_s)

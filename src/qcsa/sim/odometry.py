@@ -5,12 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from tqdm import tqdm
 
 from qcsa.config import DriftOdometryConfig, KissIcpOdometryConfig
 from qcsa.io.keyframes import select_keyframes
 from qcsa.io.scans import points_from_range_image
 from qcsa.poses import se2_compose, se2_integrate, se2_relative
+from qcsa.progress import progress_bar
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.route import Route
 
@@ -70,7 +70,7 @@ def kiss_icp_odometry(
     kiss_cfg.mapping.voxel_size = cfg.voxel_size_m  # load_config derived it from the default range
     odometry = KissICP(kiss_cfg)
     relative = np.empty((len(stream), 3))
-    for i, frame in enumerate(tqdm(stream, desc="kiss-icp", unit="frame", disable=not progress)):
+    for i, frame in enumerate(progress_bar(stream, desc="kiss-icp", unit="frame", disable=not progress)):
         ranges = lidar.scan(route.poses[frame], scan_rng(int(frame)))
         points = points_from_range_image(ranges, lidar.elevation, lidar.azimuth).astype(np.float64)
         odometry.register_frame(points, np.zeros(len(points)))

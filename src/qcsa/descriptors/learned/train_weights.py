@@ -6,7 +6,7 @@ One run (:func:`train_family_weights`) trains a family with the loop of
 routes every ``eval_every`` steps (recall@1 of within-sequence top-1 retrieval,
 :func:`held_out_recall`), stops after ``patience`` validations without a new
 best and keeps the best weights. A resume checkpoint
-(``results/<dataset>/weights_training/<family>-<config hash>.pt``, every
+(``results/<dataset>/weights_checkpoints/<family>-<config hash>.pt``, every
 ``checkpoint_every`` steps) lets an interrupted run continue bit-identically.
 
 Files written:

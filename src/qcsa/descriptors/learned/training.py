@@ -44,9 +44,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from tqdm import tqdm
 
 from qcsa.descriptors.learned.threads import one_torch_thread, worker_pool
+from qcsa.progress import progress_bar
 
 if TYPE_CHECKING:  # the descriptor module imports this one
     from qcsa.descriptors.learned.descriptor import LearnedDescriptor
@@ -349,7 +349,7 @@ def train(
         if validation is not None and not curve:
             stop = evaluate()
         inputs: dict[int, Any] = {}
-        bar = tqdm(
+        bar = progress_bar(
             total=cfg.steps, initial=done, desc=f"training {type(descriptor).__name__}", disable=not progress
         )
         while done < cfg.steps and not stop:
