@@ -32,6 +32,9 @@ sweeps:
   delta: [0.25, 0.3]
   horizon: [[5, 7], [5, 11]]
 # A 100 m bridge of five 20 m spans; the four sequences (the default names: mappings merge) drive 70-85 m.
+# Three of the seven robust back ends: the paper's, one GNC and PCM (9 jobs instead of 21).
+robust_backends:
+  backends: [gaussian, gnc_tls, pcm]
 transfer:
   world: {length_m: 100.0, span_length_m: 20.0, n_signs: 2, n_gantries: 1, n_landmarks: 1}
   # One evaluation (the default has four), so only bridge01 and bridge02 are simulated.

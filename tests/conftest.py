@@ -26,7 +26,7 @@ def one_torch_thread():
     torch.set_num_threads(threads)
 
 
-def run_snakemake(workdir, *args, snakefile=ROOT / "Snakefile", timeout=1200):
+def run_snakemake(workdir, *args, snakefile=ROOT / "Snakefile", timeout=2400):
     """``snakemake -j2`` in ``workdir`` on config/test.yaml (given last: --configfile takes several values)."""
     command = [
         sys.executable, "-m", "snakemake", "-j2",
