@@ -22,9 +22,11 @@ dependencies:
       - PyYAML==6.0.4
       - kiss-icp==1.3.0
       - rosbags==0.11.9
+      - networkx==3.6.1
       - pytest==9.2.0
       - hypothesis==6.173.2
       - evo==1.38.1
+      - threadpoolctl==3.8.0
       - ruff==0.17.7
       - snakefmt==2.1.0
       - snakemake-executor-plugin-cluster-generic==1.0.9

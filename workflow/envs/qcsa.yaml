@@ -23,5 +23,6 @@ dependencies:
       - PyYAML==6.0.4
       - kiss-icp==1.3.0
       - rosbags==0.11.9
+      - networkx==3.6.1
       # The package itself, editable from the repository root (pip resolves paths relative to this file).
       - --editable ../..
