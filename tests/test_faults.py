@@ -185,10 +185,13 @@ def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
         "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
     ]  # fmt: skip
     first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    log = tmp_path / "logs" / "faults_sigint" / "simulate_sequence" / "t02.log"
+    # Snakemake flags a job's outputs in .snakemake/incomplete/ when the job starts: interrupt it right then.
+    incomplete = tmp_path / ".snakemake" / "incomplete"
     deadline = time.monotonic() + 120
-    while not log.exists() and first.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
+    while first.poll() is None and time.monotonic() < deadline:
+        if incomplete.is_dir() and any(incomplete.iterdir()):
+            break
+        time.sleep(0.01)
     first.send_signal(signal.SIGINT)
     interrupted = first.communicate(timeout=120)[0]
     assert first.returncode != 0, interrupted[-2000:]
