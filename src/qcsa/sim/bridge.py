@@ -65,7 +65,7 @@ from qcsa.progress import progress_bar
 from qcsa.sim.generate import KISS_STREAM, ODOMETRY_STREAM
 from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry
-from qcsa.sim.route import ROUTE_STREAM, Route, _heading, _resample, _smooth_noise, sensor_poses
+from qcsa.sim.route import ROUTE_STREAM, Route, polyline_heading, resample_polyline, sensor_poses, smooth_noise
 from qcsa.sim.world import box_mesh
 from qcsa.transfer_anchors import arc_length_samples
 
@@ -358,15 +358,15 @@ def bridge_route(drive: BridgeDriveConfig, spec: TransferRouteSpec, mount_height
     wander_seed, speed_seed = np.random.SeedSequence(spec.seed, spawn_key=(ROUTE_STREAM,)).spawn(2)
     spacing = drive.sample_spacing_m
     x = spec.start_m + np.arange(int(np.ceil(spec.length_m / spacing)) + 1) * spacing
-    wander = drive.lateral_wander_sigma_m * _smooth_noise(
+    wander = drive.lateral_wander_sigma_m * smooth_noise(
         len(x), drive.lateral_wander_correlation_m / spacing, np.random.default_rng(wander_seed)
     )
-    xy = _resample(np.column_stack([x, spec.lane_offset_m + wander]), spacing, spec.length_m)
-    profile = _smooth_noise(len(xy), drive.speed_correlation_m / spacing, np.random.default_rng(speed_seed))
+    xy = resample_polyline(np.column_stack([x, spec.lane_offset_m + wander]), spacing, spec.length_m)
+    profile = smooth_noise(len(xy), drive.speed_correlation_m / spacing, np.random.default_rng(speed_seed))
     speed = spec.speed_mps * (1.0 + spec.speed_variation * profile / np.abs(profile).max())
     step = np.diff(path_length(xy))
     stamps = np.concatenate([[0.0], np.cumsum(step / (0.5 * (speed[1:] + speed[:-1])))])
-    return Route(np.column_stack([xy, _heading(xy)]), stamps, mount_height_m)
+    return Route(np.column_stack([xy, polyline_heading(xy)]), stamps, mount_height_m)
 
 
 def simulate_transfer_sequence(

@@ -171,7 +171,7 @@ def walk(graph: DriveGraph, cfg: RouteConfig, rng: np.random.Generator) -> Itera
         previous, node = node, nxt
 
 
-def _resample(points: np.ndarray, spacing: float, length: float | None = None) -> np.ndarray:
+def resample_polyline(points: np.ndarray, spacing: float, length: float | None = None) -> np.ndarray:
     """Points at uniform arc-length steps of ``spacing`` along a polyline (up to ``length`` if given)."""
     s = path_length(points)
     end = s[-1] if length is None else length
@@ -179,14 +179,14 @@ def _resample(points: np.ndarray, spacing: float, length: float | None = None) -
     return np.column_stack([np.interp(grid, s, points[:, 0]), np.interp(grid, s, points[:, 1])])
 
 
-def _smooth_noise(count: int, correlation_samples: float, rng: np.random.Generator) -> np.ndarray:
+def smooth_noise(count: int, correlation_samples: float, rng: np.random.Generator) -> np.ndarray:
     """(count,) zero-mean Gaussian-filtered white noise with unit standard deviation."""
     noise = gaussian_filter1d(rng.standard_normal(count), correlation_samples, mode="reflect")
     noise -= noise.mean()
     return noise / noise.std()
 
 
-def _heading(points: np.ndarray) -> np.ndarray:
+def polyline_heading(points: np.ndarray) -> np.ndarray:
     """(M,) direction of travel of a densely sampled path, radians."""
     tangent = np.gradient(points, axis=0)
     return np.arctan2(tangent[:, 1], tangent[:, 0])
@@ -205,22 +205,22 @@ def draw_route(graph: DriveGraph, spec: RouteSpec, cfg: RouteConfig, mount_heigh
         polyline = graph.nodes[nodes]
         if path_length(polyline)[-1] < spec.length_m:
             continue
-        dense = _resample(polyline, spacing)
-        centre = _resample(uniform_filter1d(dense, window, axis=0, mode="nearest"), spacing)
-        heading = _heading(centre)
-        offset = cfg.lateral_offset_sigma_m * _smooth_noise(
+        dense = resample_polyline(polyline, spacing)
+        centre = resample_polyline(uniform_filter1d(dense, window, axis=0, mode="nearest"), spacing)
+        heading = polyline_heading(centre)
+        offset = cfg.lateral_offset_sigma_m * smooth_noise(
             len(centre), cfg.lateral_offset_correlation_m / spacing, np.random.default_rng(offset_seed)
         )
         shifted = centre + offset[:, None] * np.column_stack([-np.sin(heading), np.cos(heading)])
         if path_length(shifted)[-1] >= spec.length_m:
             break
-    xy = _resample(shifted, spacing, spec.length_m)
-    profile = _smooth_noise(len(xy), cfg.speed_correlation_m / spacing, np.random.default_rng(speed_seed))
+    xy = resample_polyline(shifted, spacing, spec.length_m)
+    profile = smooth_noise(len(xy), cfg.speed_correlation_m / spacing, np.random.default_rng(speed_seed))
     speed = cfg.speed_mps * (1.0 + cfg.speed_variation * profile / np.abs(profile).max())
     step = np.diff(path_length(xy))
     stamps = np.concatenate([[0.0], np.cumsum(step / (0.5 * (speed[1:] + speed[:-1])))])
-    yaw = _heading(xy)
+    yaw = polyline_heading(xy)
     if cfg.heading_jitter_sigma_deg > 0:
-        jitter = _smooth_noise(len(xy), cfg.heading_jitter_correlation_m / spacing, np.random.default_rng(heading_seed))
+        jitter = smooth_noise(len(xy), cfg.heading_jitter_correlation_m / spacing, np.random.default_rng(heading_seed))
         yaw = wrap_angle(yaw + np.deg2rad(cfg.heading_jitter_sigma_deg) * jitter)
     return Route(np.column_stack([xy, yaw]), stamps, mount_height_m)
