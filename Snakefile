@@ -80,7 +80,7 @@ rule all:
         rules.calibration_validity.output,
         rules.admission_funnel.output,
         rules.robust_backends_table.output,
-        *([rules.helipr_fixed_table.output] if TRANSFER_STUDY else []),
+        *([rules.helipr_fixed_table.output, rules.transfer_retrieval_table.output] if TRANSFER_STUDY else []),
 
 
 localrules:

@@ -683,6 +683,10 @@ sweeps:
 # embedded analog of HeLiPR Bridge; qcsa.sim.bridge), driven by four sequences at different times. No key
 # here changes a verifier threshold: those come from the library calibration. `transfer: null` skips the study.
 transfer:
+  # Not set here (= null): the sequences are simulated from world, drive and routes below. A reader section
+  # (kind helipr, kitti or mulran: the top-level source keys without odometry) imports recordings instead, named
+  # by `sequences:` and paired by `pairs:`; config/helipr.yaml does this for the HeLiPR Bridge sequences.
+  # source: null
   # The bridge (metres): x along the deck from 0 to length_m, y across it (centreline 0), road surface z = 0.
   world:
     # Seed of the static structure's random choices (missing lamps, signs, gantries, landmarks).

@@ -1,100 +1,49 @@
-# HeLiPR overlay (qcsa.io.helipr), the transfer experiment's data:
+# HeLiPR overlay: the fixed-transfer study (paper Table VI, helipr_fixed) on the real HeLiPR Bridge sequences
+# instead of the simulated bridge world. The main dataset stays the library, so every threshold Table VI carries
+# over comes from the library's calibration (calibration/.../all.npz, qcsa, llr_tests, gate), as in the paper:
 #   snakemake -j2 all --configfile config/helipr.yaml
-# Set source.root to the folder that holds one folder per sequence (Bridge01, ...), each with
-# LiDAR/<sensor>/<t_ns>.bin and LiDAR_GT/global_<sensor>_gt.txt. Keys not set here keep the values
-# of config/config.yaml: the paper's method and label thresholds. Keys here are the outdoor values
-# that differ from the indoor library defaults.
+#       thresholds from the embedded (simulated) library; results under results/library_sim_helipr/
+#       (snakemake -j2 helipr_fixed_table --configfile config/helipr.yaml: Table VI and what it needs only).
+#   snakemake -j2 all --configfile config/helipr.yaml config/snulib.yaml
+#       thresholds from the real SNU library (the paper's setting); results under results/snulib/.
+# Order matters: config/config.yaml is the base and each --configfile overrides the ones before it. Given last,
+# snulib.yaml's dataset and paper_tables_dir win and this file's transfer block stays (snulib.yaml sets none);
+# in the other order the SNU run would write into this file's results/library_sim_helipr/, over the embedded one.
+# (config/snulib.yaml alone runs Table VI on the simulated bridge, also into results/snulib/.)
+#
+# Set transfer.source.root to the folder that holds Bridge01 ... Bridge04, each with
+# LiDAR/<sensor>/<t_ns>.bin and LiDAR_GT/global_<sensor>_gt.txt (qcsa.io.helipr).
+# Nothing of the library changes: its keyframes, labels, descriptor parameters and weights stay those of
+# config/config.yaml (or snulib.yaml). Library-calibrated thresholds hold only for the descriptor parameters they
+# were fitted with, so this overlay must NOT set the outdoor descriptor ranges: Table VI carries everything over.
+# (HeLiPR as the main dataset: a top-level `source:` with these keys, kind helipr, plus `odometry:` as in
+# config/kitti.yaml, and the outdoor keyframe and descriptor values.)
 
 # Name of the dataset; every derived file goes under results/<dataset>/.
-dataset: helipr
+dataset: library_sim_helipr
 # Where the LaTeX tables are written (the tracked paper_tables/ holds the embedded dataset's).
-paper_tables_dir: results/helipr/paper_tables
+paper_tables_dir: results/library_sim_helipr/paper_tables
 
-source:
-  # HeLiPR layout: <root>/<seq>/LiDAR/<sensor>/<t_ns>.bin (the sensor's packed point records) and
-  # <root>/<seq>/LiDAR_GT/global_<sensor>_gt.txt (t_ns x y z qx qy qz qw of that sensor, interpolated at the scan stamps).
-  kind: helipr
-  # Dataset root folder (absolute, or relative to the working directory).
-  root: /data/helipr
-  # Which LiDAR: Ouster (OS2-128, 26-byte records), Velodyne (VLP-16, 22), Avia (Livox, 19) or Aeva (Aeries II, 29/25).
-  sensor: Ouster
-  # Odometry the robot itself has (the odo_* poses).
-  odometry:
-    # "kiss_icp" = KISS-ICP on every scan before keyframe selection (saved as results/<dataset>/odometry/<seq>.tum);
-    # "file" = your own trajectory, e.g. A-LOAM output, given below.
-    kind: kiss_icp
-    # Odometry file per sequence when kind is "file": {seq} is the sequence name, relative to root unless absolute.
-    # It holds LiDAR poses; they are re-anchored on the reference's first pose.
-    file: ""
-    # Format of that file: "tum" (t x y z qx qy qz qw, seconds; interpolated at the scan stamps)
-    # or "kitti" (12 values of a 3x4 pose per line, one line per scan).
-    format: tum
-    # KISS-ICP settings (kind "kiss_icp"; no deskewing).
-    kiss_icp:
-      # Map voxel size, metres (KISS-ICP's default: max_range / 100).
-      voxel_size_m: 1.0
-      # Points farther than this are ignored, metres (KISS-ICP's default).
-      max_range_m: 100.0
-      # Points closer than this are ignored (returns from the car itself), metres.
-      min_range_m: 3.0
-  # A scan whose nearest reference/odometry pose is farther than this in time is an error, seconds.
-  interpolation_tolerance_s: 0.1
-  # Voxel size of the stored keyframe scans, metres (0 keeps every point; one centroid per voxel otherwise).
-  scan_voxel_m: 0.0
-
-# Evaluation sequences: the paper's four Bridge routes (folder names under root).
-sequences: [Bridge01, Bridge02, Bridge03, Bridge04]
-# Training sequences for the learned descriptors: other HeLiPR routes.
-training_sequences: [Roundabout01, Town01]
-
-# The paper samples HeLiPR trajectories at 1.0 m (the library uses 0.5 m).
-keyframes:
-  # Translation since the last keyframe, metres.
-  min_translation_m: 1.0
-  # Or rotation since the last keyframe, degrees.
-  min_rotation_deg: 20.0
-
-# Descriptor ranges of the official (outdoor) implementations; heights are above the road, for an
-# Ouster assumed 1.8 m above it (the mounting height is not given in the public files).
-descriptors:
-  scan_context_pp:
-    params:
-      # Polar radius, metres (official 80 m).
-      max_radius_m: 80.0
-      # Cartesian half-extent along x, metres (official 100 m).
-      cart_x_max_m: 100.0
-      # Cartesian half-extent along y, metres (official 40 m).
-      cart_y_max_m: 40.0
-      # Sensor height above the road, metres (assumed).
-      height_offset_m: 1.8
-  lidar_iris:
-    params:
-      # Radius of the last ring, metres (official 80 m, 1 m rings).
-      max_radius_m: 80.0
-      # Sensor height above the road, metres (assumed).
-      height_offset_m: 1.8
-      # Bottom of height band 1 above the road, metres (official: 5 m below the sensor).
-      band_bottom_m: -3.2
-      # Height of one of the 8 height bands, metres (official 1 m).
-      band_height_m: 1.0
-  ndt_map_code:
-    params:
-      # Radius of the outer ring, metres (official 80 m).
-      max_radius_m: 80.0
-      # Top of the layers above the road, metres (official 6 m).
-      max_height_m: 6.0
-      # Sensor height above the road, metres (assumed).
-      height_offset_m: 1.8
-  ring_pp:
-    params:
-      # BEV half-width, metres (official 70 m).
-      range_m: 70.0
-      # Points at or below this height above the road are dropped, metres (1 m below the sensor, as for KITTI).
-      ground_m: 0.8
-      # Points at or above this height above the road are dropped, metres (10 m above the sensor, as for KITTI).
-      max_height_m: 11.8
-      # Sensor height above the road, metres (assumed).
-      height_offset_m: 1.8
-
-# No fixed-transfer study (Table VI) here: it carries thresholds fitted on the library to the bridge world.
-transfer: null
+transfer:
+  # The transfer sequences are recordings read by this reader (the keys of the top-level `source:` section of
+  # kind helipr, without odometry): keyframes every anchors.trajectory_spacing_m (1.0 m) of travel, the reference
+  # trajectory also serving as odometry (Table VI builds no pose graph). world, drive and routes go unused.
+  source:
+    # HeLiPR layout: <root>/<seq>/LiDAR/<sensor>/<t_ns>.bin (the sensor's packed point records) and
+    # <root>/<seq>/LiDAR_GT/global_<sensor>_gt.txt (t_ns x y z qx qy qz qw of that sensor, interpolated at the
+    # scan stamps).
+    kind: helipr
+    # Dataset root folder (absolute, or relative to the working directory).
+    root: /data/helipr
+    # Which LiDAR: Ouster (OS2-128, 26-byte records), Velodyne (VLP-16, 22), Avia (Livox, 19) or Aeva
+    # (Aeries II, 29/25).
+    sensor: Ouster
+    # A scan whose nearest ground-truth pose is farther than this in time is an error, seconds.
+    interpolation_tolerance_s: 0.1
+    # Voxel size of the stored keyframe scans, metres (0 keeps every point; one centroid per voxel otherwise).
+    scan_voxel_m: 0.0
+  # The transfer sequences: folder names under source.root (the paper's four Bridge routes).
+  sequences: [Bridge01, Bridge02, Bridge03, Bridge04]
+  # The four evaluations [query, database], paired as the default config pairs the simulated bridge sequences:
+  # each sequence is the query once and the database once (cyclic).
+  pairs: [[Bridge01, Bridge02], [Bridge02, Bridge03], [Bridge03, Bridge04], [Bridge04, Bridge01]]

@@ -4,14 +4,16 @@ import struct
 
 import numpy as np
 import pytest
+import yaml
+from snakemake.utils import update_config
 
 from qcsa.config import validate_config
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.helipr import AEVA_LAST_STAMP_WITHOUT_INTENSITY, SENSOR_RECORDS, HeliprReader, record_layout
 from qcsa.io.registry import open_reader
-from qcsa.io.sources import parse_source
+from qcsa.io.sources import parse_transfer_source, reference_odometry
 from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices, read_tum
-from tests.test_io_kitti import template_config
+from tests.conftest import ROOT
 
 START_NS = 1_692_000_000_000_000_000  # after the Aeva layout change
 # The File Player's struct formats (little-endian, packed) and their record sizes.
@@ -90,14 +92,30 @@ def test_record_size_mismatch_names_the_scan(tmp_path):
 
 
 def test_missing_ground_truth_and_template(tmp_path, default_config):
+    # config/helipr.yaml reads HeLiPR as the transfer source of Table VI (the library stays the main dataset).
     stamps = START_NS + 100_000_000 * np.arange(3)
     write_helipr_sequence(tmp_path / "Bridge02", "Ouster", stamps, lidar_poses(3), [10, 10, 10])
     (tmp_path / "Bridge02" / "LiDAR_GT" / "global_Ouster_gt.txt").unlink()
-    config = validate_config(template_config("helipr.yaml", default_config, tmp_path))
-    source = parse_source(config.model_dump()["source"])
+    update_config(default_config, yaml.safe_load((ROOT / "config" / "helipr.yaml").read_text()))
+    update_config(default_config, {"transfer": {"source": {"root": str(tmp_path)}}})
+    config = validate_config(default_config)
+    source = parse_transfer_source(config.model_dump()["transfer"]["source"])
     reader = open_reader(source, "Bridge02", None)
     assert isinstance(reader, HeliprReader) and reader.sensor == "Ouster"
     with pytest.raises(SequenceFormatError, match=r"Bridge02/LiDAR_GT/global_Ouster_gt\.txt: file not found"):
         reader.reference()
+    with pytest.raises(SequenceFormatError, match=r"Bridge02/LiDAR_GT/global_Ouster_gt\.txt: file not found"):
+        reference_odometry(reader)
     with pytest.raises(SequenceFormatError, match=r"Bridge09/LiDAR/Ouster: scan folder not found"):
         open_reader(source, "Bridge09", None)
+
+
+def test_reference_odometry_is_the_sensor_trajectory(tmp_path):
+    stamps = START_NS + 100_000_000 * np.arange(6)
+    poses = lidar_poses(6)
+    write_helipr_sequence(tmp_path / "Bridge01", "Ouster", stamps, poses, [10] * 6)
+    scans_only = HeliprReader(tmp_path / "Bridge01", "Ouster", None, 0.01, 0.0)
+    odometry = reference_odometry(scans_only)
+    np.testing.assert_allclose(poses_to_matrices(odometry.poses), poses, atol=1e-9)
+    _, _, ref, odo = HeliprReader(tmp_path / "Bridge01", "Ouster", odometry, 0.01, 0.0).poses()
+    np.testing.assert_allclose(odo, ref, atol=1e-9)

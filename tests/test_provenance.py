@@ -6,7 +6,7 @@ from qcsa.provenance import PACKAGE_DIR, code_hash, dependency_files
 
 SCRIPTS = sorted((Path(__file__).resolve().parents[1] / "workflow" / "scripts").glob("*.py"))
 # The scripts that read real data; every other job must not rerun when a reader changes.
-READER_SCRIPTS = {"import_sequence.py", "kiss_icp_odometry.py"}
+READER_SCRIPTS = {"import_sequence.py", "kiss_icp_odometry.py", "import_transfer_sequence.py"}
 READER_MODULES = ("io/kitti.py", "io/mulran.py", "io/helipr.py", "io/rosbag.py", "io/registry.py")
 
 

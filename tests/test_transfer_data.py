@@ -217,3 +217,9 @@ def test_transfer_config_rejects_unknown_pairs_and_routes_off_the_bridge():
     routes = raw["routes"] | {"bridge01": raw["routes"]["bridge01"] | {"lane_offset_m": 2.15}}
     with pytest.raises(ValueError, match="routes.bridge01: lane_offset_m"):
         TransferConfig.model_validate(raw | {"routes": routes})
+    # Without a transfer.source the sequences are the simulated routes: no sequences list, and the world is needed.
+    assert TransferConfig.model_validate(raw).sequence_names == ["bridge01", "bridge02", "bridge03", "bridge04"]
+    with pytest.raises(ValueError, match="sequences: only with a source"):
+        TransferConfig.model_validate(raw | {"sequences": ["bridge01", "bridge02"]})
+    with pytest.raises(ValueError, match="world, routes: missing"):
+        TransferConfig.model_validate({key: value for key, value in raw.items() if key not in ("world", "routes")})

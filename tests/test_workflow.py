@@ -85,6 +85,10 @@ def test_table_vi_and_the_robust_back_ends_are_written(finished_run):
     assert aggregate.loc["top1_same_acc", "acc"] == aggregate.loc["qcsa", "acc"]
     assert (transfer["acc"] == transfer["tp"] + transfer["fp"]).all()
     assert set(transfer["evaluation"]) == {"bridge01__bridge02", "all"}  # config/test.yaml's one pair
+    retrieval = pd.read_csv(tables / "transfer_retrieval.csv")
+    families = transfer.loc[transfer["descriptor"] != "Aggregate", "descriptor"].nunique()
+    assert len(retrieval) == 2 * families  # each family on the one pair and over "all"
+    assert retrieval["recall_at_1"].between(0, 1).all() and (retrieval["recall_at_1"] <= retrieval["recall_at_m"]).all()
     robust = pd.read_csv(tables / "robust_backends.csv")
     studied = robust[robust["policy"] != "odometry"]
     assert set(studied["policy"]) == {"qcsa", "top1", "seqslam"}

@@ -644,18 +644,81 @@ class TransferEvaluationConfig(Section):
     segment_steps: Literal["keyframes", "anchors"]
 
 
-class TransferConfig(Section):
-    """The fixed-transfer validation (Table VI): the bridge world, its sequences, the evaluations and anchors."""
+class TransferSourceBase(Section):
+    """A real-data source of the transfer sequences: the keys of the top-level ``source`` section of its kind
+    except ``odometry``. Table VI builds no pose graph, so the import takes the reference trajectory as the
+    odometry (``qcsa.io.sources.reference_odometry``)."""
 
-    world: BridgeWorldConfig
-    drive: BridgeDriveConfig
-    routes: Annotated[dict[Name, TransferRouteSpec], Field(min_length=2)]
+    @model_validator(mode="before")
+    @classmethod
+    def _no_odometry(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "odometry" in data:
+            raise ValueError("odometry: not a transfer.source key (the reference trajectory is the odometry)")
+        return data
+
+    def path_templates(self) -> dict[str, str]:
+        """Config key -> per-sequence path template: none (the reader lists its reference and scan files itself)."""
+        return {}
+
+
+def _transfer_source(source: type[RealSourceConfig]) -> type[TransferSourceBase]:
+    """The section of ``source`` without ``odometry``: the same field types, ranges and checks (the root exists)."""
+    fields = {name: (info.annotation, info) for name, info in source.model_fields.items() if name != "odometry"}
+    return create_model(f"Transfer{source.__name__}", __base__=TransferSourceBase, **fields)
+
+
+#: ``transfer.source``: the readers with one folder per sequence under ``root`` (a ROS bag source has per-sequence
+#: path templates, which only the top-level source checks).
+TransferSourceConfig = Annotated[
+    _transfer_source(KittiSourceConfig) | _transfer_source(MulranSourceConfig) | _transfer_source(HeliprSourceConfig),
+    Field(discriminator="kind"),
+]
+
+
+class TransferConfig(Section):
+    """The fixed-transfer validation (Table VI): its sequences (the simulated bridge world, or recordings read
+    from ``source``), the evaluations and the anchors."""
+
+    # None: the simulated bridge world (world, drive, routes; sequences are the keys of routes). A reader section:
+    # the recorded sequences named in ``sequences`` (folders under source.root); world, drive and routes are unused.
+    source: TransferSourceConfig | None = None
+    sequences: Annotated[list[Name], Field(min_length=2)] | None = None
+    world: BridgeWorldConfig | None = None
+    drive: BridgeDriveConfig | None = None
+    routes: Annotated[dict[Name, TransferRouteSpec], Field(min_length=2)] | None = None
     pairs: Annotated[list[Annotated[list[Name], Field(min_length=2, max_length=2)]], Field(min_length=1)]
     anchors: AnchorConfig
     evaluation: TransferEvaluationConfig
 
+    @property
+    def sequence_names(self) -> list[str]:
+        """The transfer sequences: the keys of ``routes`` (simulated) or ``sequences`` (read from ``source``)."""
+        return list(self.routes) if self.source is None else list(self.sequences)
+
     @model_validator(mode="after")
-    def _routes_and_pairs(self) -> "TransferConfig":
+    def _sequences(self) -> "TransferConfig":
+        if self.source is None:
+            missing = [key for key in ("world", "drive", "routes") if getattr(self, key) is None]
+            if missing:
+                raise ValueError(f"{', '.join(missing)}: missing (the simulated bridge world, source null, needs them)")
+            if self.sequences is not None:
+                raise ValueError("sequences: only with a source (the simulated sequences are the keys of routes)")
+            self._routes_on_the_bridge()
+        elif self.sequences is None:
+            raise ValueError("sequences: missing (source needs the names of its sequence folders under source.root)")
+        elif len(set(self.sequences)) != len(self.sequences):
+            raise ValueError(f"sequences: {self.sequences} names a sequence twice")
+        what = "routes" if self.source is None else "sequences"
+        for query, database in self.pairs:
+            unknown = [n for n in (query, database) if n not in self.sequence_names]
+            if unknown:
+                raise ValueError(f"pairs: {unknown} are not transfer {what} ({sorted(self.sequence_names)})")
+            if query == database:
+                raise ValueError(f"pairs: [{query}, {database}] pairs a sequence with itself")
+        return self
+
+    def _routes_on_the_bridge(self) -> None:
+        """ValueError unless every simulated route stays on the bridge and on the +x carriageway."""
         inner, outer = self.world.carriageway_m
         for name, spec in self.routes.items():
             if spec.start_m + spec.length_m > self.world.length_m:
@@ -664,13 +727,6 @@ class TransferConfig(Section):
                 raise ValueError(
                     f"routes.{name}: lane_offset_m must lie on the +x carriageway, between {-outer} and {-inner}"
                 )
-        for query, database in self.pairs:
-            unknown = [n for n in (query, database) if n not in self.routes]
-            if unknown:
-                raise ValueError(f"pairs: {unknown} are not transfer routes ({sorted(self.routes)})")
-            if query == database:
-                raise ValueError(f"pairs: [{query}, {database}] pairs a sequence with itself")
-        return self
 
 
 # --------------------------------------------------------------------------- shipped checkpoints (weights/)
@@ -826,10 +882,13 @@ def _key_and_template(loc: tuple[Any, ...]) -> tuple[str, str]:
     """The dotted config key of an error location and the config file that documents it.
 
     Pydantic puts the tag of a real-data source in the location (``source.kitti.root``): the key the
-    user writes is ``source.root``, documented in that kind's template (``config/kitti.yaml``).
+    user writes is ``source.root``, documented in that kind's template (``config/kitti.yaml``). The same holds
+    for ``transfer.source`` (``transfer.source.helipr.root`` -> ``transfer.source.root``).
     """
     if len(loc) > 2 and loc[0] == "source" and loc[1] in SOURCE_TEMPLATES:
         return ".".join(str(part) for part in (loc[0], *loc[2:])), SOURCE_TEMPLATES[loc[1]]
+    if len(loc) > 2 and loc[:2] == ("transfer", "source") and loc[2] in SOURCE_TEMPLATES:
+        return ".".join(str(part) for part in (*loc[:2], *loc[3:])), SOURCE_TEMPLATES[loc[2]]
     return ".".join(str(part) for part in loc) or "<root>", "config/config.yaml"
 
 

@@ -138,7 +138,10 @@ SAME_BUDGET_POLICIES = [*SPARSE_TOP1_POLICIES, "seqslam", "qcsa"]
 # Table VI read "table not built".
 TRANSFER_STUDY = config["transfer"] is not None
 TRANSFER = f"{RESULTS}/transfer"
-TRANSFER_SEQUENCES = list(config["transfer"]["routes"]) if TRANSFER_STUDY else []
+# Where the transfer sequences come from: None = the simulated bridge world (simulate_transfer_sequence, one per
+# transfer.routes key); a reader section = recordings under its root (import_transfer_sequence, transfer.sequences).
+TRANSFER_SOURCE = config["transfer"]["source"] if TRANSFER_STUDY else None
+TRANSFER_SEQUENCES = VALIDATED_CONFIG.transfer.sequence_names if TRANSFER_STUDY else []
 # The evaluations [query, database] (transfer.pairs), one "<query>__<database>" name each.
 TRANSFER_PAIRS = config["transfer"]["pairs"] if TRANSFER_STUDY else []
 TRANSFER_EVALUATIONS = [f"{query}__{database}" for query, database in TRANSFER_PAIRS]

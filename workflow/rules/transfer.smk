@@ -207,5 +207,46 @@ rule helipr_fixed_table:
         "../scripts/transfer_table.py"
 
 
+rule transfer_retrieval_table:
+    """Beside Table VI: R@1, R@M, the true place's rank and the rank-1 offset on the anchors, per family."""
+    input:
+        scores=expand(
+            f"{TRANSFER}/scores/{{descriptor}}/{{evaluation}}.npz",
+            descriptor=DESCRIPTORS,
+            evaluation=TRANSFER_EVALUATIONS,
+        ),
+        anchors=[transfer_anchors_file(query, database) for query, database in TRANSFER_PAIRS],
+    output:
+        tex=f"{PAPER_TABLES}/transfer_retrieval.tex",
+        csv=report(
+            f"{RESULTS}/tables/transfer_retrieval.csv",
+            caption="../../report/transfer_retrieval.rst",
+            category="Table VI: fixed transfer",
+            subcategory="Retrieval on the anchors",
+            labels={"item": "table"},
+        ),
+    log:
+        f"{LOGS}/transfer_retrieval_table.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        # One score file at a time (a few MB: anchors x anchors of two bridge sequences).
+        mem_mb=1500,
+        runtime=10,
+    params:
+        dataset=DATASET,
+        pairs=TRANSFER_PAIRS,
+        # The anchors file of each score file, in the order of input.scores (descriptor outermost).
+        anchor_of_scores=[
+            transfer_anchors_file(query, database) for _ in DESCRIPTORS for query, database in TRANSFER_PAIRS
+        ],
+        top_m=config["retrieval"]["top_m"],
+        positive_max_m=config["transfer"]["anchors"]["positive_max_m"],
+        code=code("transfer_retrieval_table.py"),
+    script:
+        "../scripts/transfer_retrieval_table.py"
+
+
 localrules:
     helipr_fixed_table,

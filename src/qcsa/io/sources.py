@@ -9,15 +9,30 @@ from pathlib import Path
 
 from pydantic import TypeAdapter
 
-from qcsa.config import KeyframeConfig, RealSourceConfig, SourceConfig
+from qcsa.config import KeyframeConfig, RealSourceConfig, SourceConfig, TransferSourceConfig
 from qcsa.io.keyframes import require_keyframes, select_keyframes
 from qcsa.io.reader import import_sequence
 from qcsa.io.stream import StampedScanReader
+from qcsa.io.trajectory import Trajectory, matrices_to_poses, poses_to_matrices
 
 
 def parse_source(raw: dict) -> SourceConfig:
     """The typed source section from its plain form (as rules pass it to scripts)."""
     return TypeAdapter(SourceConfig).validate_python(raw)
+
+
+def parse_transfer_source(raw: dict) -> TransferSourceConfig:
+    """The typed ``transfer.source`` section from its plain form (the transfer sequences of Table VI)."""
+    return TypeAdapter(TransferSourceConfig).validate_python(raw)
+
+
+def reference_odometry(reader: StampedScanReader) -> Trajectory:
+    """The reader's reference trajectory as poses of the sensor, for use as the odometry of an import that needs
+    none (the transfer sequences: keyframes by distance travelled, no pose graph); the imported odo_* poses then
+    equal the ref_* poses."""
+    reference = reader.reference()
+    sensor = poses_to_matrices(reference.poses) @ reader.sensor_in_body()
+    return Trajectory(reference.source, reference.stamps, matrices_to_poses(sensor))
 
 
 def source_path(source: RealSourceConfig, template: str, seq: str) -> Path:
