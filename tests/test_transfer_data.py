@@ -82,11 +82,9 @@ def test_anchors_are_the_first_keyframes_past_each_spacing_multiple():
         assert (gaps > spacing - 1.4).all() and (gaps < spacing + 1.4).all()
 
 
-def test_anchor_pair_labels_match_a_brute_force_count():
-    query_xy = _wiggly_path()
-    database_xy = query_xy[::-1] + [3.0, -2.0]  # the other way round, shifted
-    anchors = transfer_anchors(query_xy, database_xy, ANCHORS)
-    assert anchors.distance_m.shape == (len(anchors.query_anchors), len(anchors.database_anchors))
+def assert_labels_match_a_brute_force_count(anchors, query_xy, database_xy):
+    """Every anchor pair's distance and labels (positive < 7.5 m, hard negative > 20 m) against a double loop;
+    both labels occur."""
     for i, q in enumerate(anchors.query_anchors):
         for j, d in enumerate(anchors.database_anchors):
             distance = math.dist(query_xy[q], database_xy[d])
@@ -94,6 +92,14 @@ def test_anchor_pair_labels_match_a_brute_force_count():
             assert anchors.positive[i, j] == (distance < 7.5)
             assert anchors.hard_negative[i, j] == (distance > 20.0)
     assert anchors.positive.any() and anchors.hard_negative.any()
+
+
+def test_anchor_pair_labels_match_a_brute_force_count():
+    query_xy = _wiggly_path()
+    database_xy = query_xy[::-1] + [3.0, -2.0]  # the other way round, shifted
+    anchors = transfer_anchors(query_xy, database_xy, ANCHORS)
+    assert anchors.distance_m.shape == (len(anchors.query_anchors), len(anchors.database_anchors))
+    assert_labels_match_a_brute_force_count(anchors, query_xy, database_xy)
     assert not (anchors.positive & anchors.hard_negative).any()
 
 

@@ -2,7 +2,6 @@
 anchors, on generated HeLiPR-format Bridge folders."""
 
 import copy
-import math
 import subprocess
 import sys
 
@@ -22,6 +21,7 @@ from tests.conftest import ROOT
 from tests.test_io_helipr import START_NS, write_helipr_sequence
 from tests.test_io_kitti import scene_points
 from tests.test_io_mulran import EXTRINSIC, base_pose, write_mulran_sequence
+from tests.test_transfer_data import assert_labels_match_a_brute_force_count
 
 HELIPR = ROOT / "config" / "helipr.yaml"
 OVERLAY = yaml.safe_load(HELIPR.read_text())
@@ -216,13 +216,7 @@ def test_import_and_anchors_on_generated_bridge_folders(imported):
         assert chosen[0] == 0
         steps = np.diff(path_length(xy)[chosen])
         assert (np.abs(steps - spacing) < 1.0 + MAX_STEP_M).all()
-    for i, q in enumerate(anchors.query_anchors):
-        for j, d in enumerate(anchors.database_anchors):
-            distance = math.dist(query_xy[q], database_xy[d])
-            assert anchors.distance_m[i, j] == pytest.approx(distance)
-            assert anchors.positive[i, j] == (distance < 7.5)
-            assert anchors.hard_negative[i, j] == (distance > 20.0)
-    assert anchors.positive.any() and anchors.hard_negative.any()
+    assert_labels_match_a_brute_force_count(anchors, query_xy, database_xy)
 
 
 def test_table_vi_plans_imports_and_no_simulated_bridge(imported):
