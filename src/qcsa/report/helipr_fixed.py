@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from qcsa.config import GateConfig, LlrTestConfig
-from qcsa.report.tables import Column, escape_latex, latex_table
+from qcsa.report.tables import Column, escape_latex, write_table
 from qcsa.transfer_evaluation import TRANSFER_POLICIES, PolicyOutcome, TransferOutcome
 
 AGGREGATE = "Aggregate"
@@ -123,8 +123,5 @@ def write_helipr(
     family_rows: pd.DataFrame, aggregate_rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str
 ) -> None:
     """Write Table VI: the Aggregate rows as LaTeX, every row unrounded as CSV (Aggregate rows last)."""
-    tex_path, csv_path = Path(tex_path), Path(csv_path)
-    for path in (tex_path, csv_path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-    tex_path.write_text(latex_table(aggregate_rows, HELIPR_COLUMNS, caption, "tab:helipr_fixed"))
-    pd.concat([family_rows, aggregate_rows], ignore_index=True).to_csv(csv_path, index=False)
+    every_row = pd.concat([family_rows, aggregate_rows], ignore_index=True)
+    write_table(aggregate_rows, HELIPR_COLUMNS, tex_path, csv_path, caption, "tab:helipr_fixed", csv_rows=every_row)

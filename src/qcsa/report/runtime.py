@@ -15,7 +15,7 @@ import pandas as pd
 
 from qcsa.diagnostics.runtime import AGGREGATE, QCSA, TOP1, TimedSequence
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
-from qcsa.report.tables import Column, escape_latex, latex_table
+from qcsa.report.tables import Column, escape_latex, write_table
 
 OVERHEAD_KEYS = ("overhead_ms_q", "overhead_min_ms_q", "overhead_max_ms_q")
 RUNTIME_COLUMNS = [
@@ -71,10 +71,6 @@ def runtime_caption(sequence: TimedSequence, repeats: int, delta: float, machine
 
 def write_runtime_table(rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
     """Write the LaTeX table (one row per family, the Aggregate below) and the tidy CSV of ``rows``."""
-    tex_path, csv_path = Path(tex_path), Path(csv_path)
-    tex_path.parent.mkdir(parents=True, exist_ok=True)
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    families = rows[rows["descriptor"] != AGGREGATE]
+    families = family_view(rows[rows["descriptor"] != AGGREGATE])
     aggregate = family_view(rows[rows["descriptor"] == AGGREGATE])
-    tex_path.write_text(latex_table(family_view(families), RUNTIME_COLUMNS, caption, "tab:runtime", aggregate))
-    rows.to_csv(csv_path, index=False)
+    write_table(families, RUNTIME_COLUMNS, tex_path, csv_path, caption, "tab:runtime", aggregate, csv_rows=rows)

@@ -99,11 +99,14 @@ def write_table(
     caption: str,
     label: str,
     footer_rows: pd.DataFrame | None = None,
+    csv_rows: pd.DataFrame | None = None,
 ) -> None:
-    """Write the LaTeX table and the CSV (all rows, footer included, numbers unrounded)."""
+    """Write the LaTeX table and the CSV: ``csv_rows`` if given (e.g. per-evaluation rows the LaTeX leaves out),
+    else every row, footer included; numbers unrounded."""
     tex_path, csv_path = Path(tex_path), Path(csv_path)
     tex_path.parent.mkdir(parents=True, exist_ok=True)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     tex_path.write_text(latex_table(rows, columns, caption, label, footer_rows))
-    full = rows if footer_rows is None else pd.concat([rows, footer_rows], ignore_index=True)
-    full.to_csv(csv_path, index=False)
+    if csv_rows is None:
+        csv_rows = rows if footer_rows is None else pd.concat([rows, footer_rows], ignore_index=True)
+    csv_rows.to_csv(csv_path, index=False)

@@ -28,7 +28,7 @@ import pandas as pd
 
 from qcsa.report.helipr_fixed import ALL_EVALUATIONS, evaluation_name
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
-from qcsa.report.tables import Column, escape_latex, latex_table
+from qcsa.report.tables import Column, escape_latex, write_table
 from qcsa.scores import ScoreFile
 from qcsa.transfer_anchors import TransferAnchors
 
@@ -134,9 +134,6 @@ def transfer_retrieval_caption(dataset: str, n_evaluations: int, top_m: int, pos
 
 def write_transfer_retrieval(rows: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
     """The per-family rows (``evaluation`` "all") as LaTeX, every row unrounded as CSV."""
-    tex_path, csv_path = Path(tex_path), Path(csv_path)
-    for path in (tex_path, csv_path):
-        path.parent.mkdir(parents=True, exist_ok=True)
     family = rows[rows["evaluation"] == ALL_EVALUATIONS]
-    tex_path.write_text(latex_table(family, TRANSFER_RETRIEVAL_COLUMNS, caption, "tab:transfer_retrieval"))
-    rows.to_csv(csv_path, index=False)
+    write_table(family, TRANSFER_RETRIEVAL_COLUMNS, tex_path, csv_path, caption, "tab:transfer_retrieval",
+                csv_rows=rows)  # fmt: skip
