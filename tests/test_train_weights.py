@@ -10,8 +10,13 @@ import torch
 from qcsa.config import KeyframeConfig
 from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint
 from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
-from qcsa.descriptors.learned.train_weights import TrainingSetup, train_family_weights
-from qcsa.descriptors.learned.training import ResumeError, ResumePoints, Validation, train
+from qcsa.descriptors.learned.train_weights import (
+    WORLD_SEPARATION_M,
+    TrainingSetup,
+    train_family_weights,
+    training_positions,
+)
+from qcsa.descriptors.learned.training import Places, ResumeError, ResumePoints, Validation, train
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
 from qcsa.sim.generate import simulate_sequence
@@ -116,7 +121,7 @@ def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, we
     setup = TrainingSetup(
         family="logg3d_net", entry=entry, training_sequences=["wt1", "wt2"], validation_sequences=["wv1"],
         eval_every=2, patience=5, checkpoint_every=2, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
-        data={"note": "tiny"},
+        data={"worlds": {"tiny": {}}, "sequences": {name: {"world": "tiny"} for name in ("wt1", "wt2", "wv1")}},
     )  # fmt: skip
     weights, card_path = tmp_path / "weights" / "logg3d_net.pt", tmp_path / "weights" / "logg3d_net.json"
     card = train_family_weights(
@@ -146,3 +151,21 @@ def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, we
     shipped = build_descriptor("logg3d_net", {**params, "threads": 1, "weights": str(weights)})
     scans = [load_sequence(weights_sequences["wv1"]).scans.load(k) for k in range(5)]
     assert shipped.extract(scans, 1)[0].shape == (5, 256)
+
+
+def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):
+    """Routes of different worlds share coordinates but not places: the pooled frame keeps them apart."""
+    sequence = load_sequence(weights_sequences["wt1"])
+    setup = TrainingSetup(
+        family="logg3d_net", entry={}, training_sequences=["wt1"], validation_sequences=[], eval_every=1, patience=1,
+        checkpoint_every=1, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
+        data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wb"}}},
+    )  # fmt: skip
+    in_wb = training_positions(sequence, setup)
+    moved = setup.model_copy(update={"data": {**setup.data, "sequences": {"wt1": {"world": "wa"}}}})
+    in_wa = training_positions(sequence, moved)
+    assert np.allclose(in_wb - in_wa, [WORLD_SEPARATION_M, 0.0])
+    pooled = Places(np.concatenate([in_wa, in_wb]))
+    n = len(sequence)
+    assert not pooled.positive(1.0)[:n, n:].any() and pooled.negative(5.0)[:n, n:].all()
+    assert pooled.positive(1.0)[:n, :n].any()  # the route revisits places within its own world

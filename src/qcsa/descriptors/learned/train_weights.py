@@ -101,6 +101,19 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
     )
 
 
+#: Metres between the frames of two training worlds in the pooled positions: their keyframes are never positives.
+WORLD_SEPARATION_M = 1.0e6
+
+
+def training_positions(sequence: Sequence, setup: TrainingSetup) -> np.ndarray:
+    """(N, 2) reference positions of a training route's keyframes, metres, in the pooled place frame: each world's
+    frame shifted along x by ``WORLD_SEPARATION_M`` times the world's index in ``setup.data["worlds"]``, so that
+    two keyframes are positives only when they are close in the same world."""
+    worlds = list(setup.data["worlds"])
+    world = setup.data["sequences"][sequence.name]["world"]
+    return planar_poses(sequence.keyframes, "ref")[:, :2] + [worlds.index(world) * WORLD_SEPARATION_M, 0.0]
+
+
 def held_out_recall(
     descriptor: LearnedDescriptor, sequences: list[Sequence], setup: TrainingSetup, threads: int
 ) -> float:
@@ -139,7 +152,7 @@ def train_family_weights(
     training = [load_sequence(sequence_dirs[name]) for name in setup.training_sequences]
     validation = [load_sequence(sequence_dirs[name]) for name in setup.validation_sequences]
     scans = [lambda s=s, k=k: s.scans.load(k) for s in training for k in range(len(s))]
-    positions = np.concatenate([planar_poses(s.keyframes, "ref")[:, :2] for s in training])
+    positions = np.concatenate([training_positions(s, setup) for s in training])
     result = train(
         descriptor,
         scans,
