@@ -268,6 +268,20 @@ retrieval:
   # Database keyframes must be at least this many frames older than the query.
   exclusion_frames: 25
 
+# How score files are stored (score_matrix; every stage that reads scores).
+scores:
+  # dense: the N x N score and yaw matrices; paths: only the pairs later stages read (top-M, every candidate-path
+  # pair up to the largest horizon of qcsa and sweeps, the null sample below); auto: dense up to
+  # dense_max_keyframes keyframes, paths above. SeqSLAM and the score-distribution figure need dense files.
+  storage: auto
+  # Largest sequence (keyframes) that auto stores densely (a dense pair of matrices is 8 N^2 bytes).
+  dense_max_keyframes: 4000
+  # Random valid pairs a "paths" file keeps for the generic null of LLR Stage 1 (at least
+  # llr_tests.generic_null_max_samples; all valid pairs when there are fewer).
+  null_pairs: 200000
+  # Seed of that draw.
+  seed: 0
+
 # Retrieval quality, as reported in the dataset and retrieval tables.
 aliasing:
   # Descriptor whose top-1 gives the dataset table's aliasing rate (a ScanContext-style check).
@@ -473,7 +487,7 @@ descriptors:
         margin: 0.5
         # Margin of the negative-other-negative terms (released 0.3).
         second_margin: 0.3
-  # MinkLoc3Dv2 (qcsa.descriptors.learned): sparse FPN + ECA + GeM on a PointNetVLAD-style submap, 256-D, L2 distance.
+  # MinkLoc3Dv2 (qcsa.descriptors.learned): sparse FPN + ECA + GeM on a PointNetVLAD-style submap, 256-D, cosine distance (its training loss ranks by cosine similarity).
   minkloc3d_v2:
     # Built-in family name.
     kind: minkloc3d_v2
@@ -535,26 +549,29 @@ weights_training:
   sequences:
     wt01: {world: wa, seed: 401, length_m: 250.0}
     wt02: {world: wa, seed: 402, length_m: 250.0}
-    wt03: {world: wb, seed: 403, length_m: 250.0}
+    wt03: {world: wa, seed: 451, length_m: 150.0}
     wt04: {world: wb, seed: 404, length_m: 250.0}
     wt05: {world: wc, seed: 405, length_m: 250.0}
-    wt06: {world: wc, seed: 406, length_m: 250.0}
-    wv01: {world: wa, seed: 451, length_m: 150.0}
-    wv02: {world: wb, seed: 452, length_m: 150.0}
+    wt06: {world: wb, seed: 452, length_m: 150.0}
+    wv01: {world: wb, seed: 403, length_m: 250.0}
+    wv02: {world: wc, seed: 406, length_m: 250.0}
   # Held-out routes of the list above (never trained on): recall@1 of within-sequence top-1 retrieval, as the
-  # retrieval table computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), pooled over them.
+  # retrieval table computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), pooled over them. Chosen
+  # for their revisit mix: about half of their revisit queries meet the earlier pass in the opposite heading (53 %,
+  # 47 %), as on lib01-05 (17-55 %); routes with same-heading revisits only (seeds 451, 452) are too easy to select
+  # on (an untrained OverlapTransformer reached recall@1 0.968 on them).
   validation: [wv01, wv02]
   # Validation every this many optimiser steps (and at step 0, the untrained network).
-  eval_every: 100
+  eval_every: 200
   # Stop after this many validations in a row without a new best recall@1; the checkpoint is the best one's.
-  patience: 10
+  patience: 5
   # A resume checkpoint (model, optimiser, random states, step, curves) every this many steps.
   checkpoint_every: 50
   # Per family: keys replacing descriptors.<family>.params.training for this run (steps: the most steps).
   training:
     overlap_transformer: {steps: 20000}
     logg3d_net: {steps: 20000}
-    minkloc3d_v2: {steps: 20000}
+    minkloc3d_v2: {steps: 3000}
 
 # QCSA at the paper's main operating point (Sec. IV-B, implementation details).
 qcsa:

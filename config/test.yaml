@@ -19,14 +19,15 @@ simulation:
     t01: {seed: 12, length_m: 60.0}
     t02: {seed: 15, length_m: 70.0}
     tt01: {seed: 13, length_m: 30.0}
-# The learned families on tiny inputs with a 2-step training budget.
+# The learned families on tiny inputs with a 2-step training budget (weights: null, also for a family whose
+# default loads a shipped checkpoint: the tests exercise the in-pipeline training).
 descriptors:
   overlap_transformer:
     params: {width: 90, batch_size: 32, training: {steps: 2, positives: 2, negatives: 2}}
   logg3d_net:
     params: {voxel_m: 2.0, batch_size: 32, training: {steps: 2}}
   minkloc3d_v2:
-    params: {n_points: 128, batch_size: 32, training: {steps: 2, places: 2}}
+    params: {weights: null, n_points: 128, batch_size: 32, training: {steps: 2, places: 2}}
 # Two values per sweep keep the job count small (the default has five deltas and three horizons).
 sweeps:
   delta: [0.25, 0.3]

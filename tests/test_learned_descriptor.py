@@ -35,7 +35,7 @@ def test_the_three_families_are_registered_learned_and_configured():
         assert descriptor.weights is None and descriptor.threads == 2
     assert BUILTINS["overlap_transformer"].metric == "euclidean"
     assert BUILTINS["logg3d_net"].metric == "cosine"
-    assert BUILTINS["minkloc3d_v2"].metric == "euclidean"
+    assert BUILTINS["minkloc3d_v2"].metric == "cosine"  # the similarity its smooth-AP loss ranks by
 
 
 @pytest.mark.parametrize("wrapper", [None, "state_dict", "model_state_dict"])

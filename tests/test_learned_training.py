@@ -25,7 +25,7 @@ from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.scores import retrieval_quality, score_matrix, top_m
 from qcsa.sim.generate import simulate_sequence
 from tests.conftest import ROOT
-from tests.synthetic_scans import default_params
+from tests.synthetic_scans import default_params, pillars
 from tests.test_sim_world import tiny_simulation
 
 COMMON = dict(steps=1, seed=0, learning_rate=1e-3, weight_decay=0.0, positive_m=1.0, negative_m=3.0)
@@ -132,3 +132,47 @@ def test_the_training_rule_is_scheduled_only_without_weights(tmp_path):
     assert given.returncode == 0, given.stderr[-2000:]
     assert re.search(r"^extract_descriptors\s+1$", given.stdout, re.MULTILINE), given.stdout[-2000:]
     assert "train_descriptor" not in given.stdout
+
+
+#: Per family: cheap constructor arguments and the (B, B) place masks of an 8-scan batch (4 places x 2 scans).
+FIXED_BATCH_PLACES = np.repeat(np.arange(4), 2)
+
+
+def fixed_batch_loss(descriptor, inputs):
+    """The family's training loss on one fixed batch: scans 2p and 2p + 1 are place p, the rest negatives."""
+    torch.manual_seed(0)  # the same dropout masks for every evaluation
+    embeddings = descriptor.embed(inputs)
+    cfg = descriptor.training
+    if isinstance(cfg, SmoothApTraining):
+        same = torch.from_numpy(FIXED_BATCH_PLACES[:, None] == FIXED_BATCH_PLACES[None, :])
+        return truncated_smooth_ap_loss(embeddings, same & ~torch.eye(8, dtype=torch.bool), ~same, cfg)
+    return triplet_loss(embeddings, cfg)  # [query, positive, negatives..., other]: scan 0's place first
+
+
+@pytest.mark.parametrize("family", ["overlap_transformer", "logg3d_net", "minkloc3d_v2"])
+def test_a_few_training_steps_lower_the_training_loss_on_a_fixed_batch(family):
+    """Three Adam steps at the default learning rate on one batch lower its loss: the gradient reaches the weights
+    (a saturated loss, e.g. smooth AP on raw dot products at tau 0.01, stays where it is)."""
+    params = default_params(family) | {"threads": 1}
+    params |= {"overlap_transformer": {"height": 32, "width": 32}, "logg3d_net": {"voxel_m": 2.0},
+               "minkloc3d_v2": {"n_points": 256}}[family]  # fmt: skip
+    training = params["training"] | {"steps": 1}
+    if family == "minkloc3d_v2":
+        training |= {"places": 4, "scans_per_place": 2}
+    else:
+        training |= {"positives": 1, "negatives": 6 - (family == "logg3d_net")}
+    descriptor = build_descriptor(family, params | {"training": training})
+    scans = [pillars(100 + place, n=12, points_per_pillar=80) for place in FIXED_BATCH_PLACES]
+    inputs = [descriptor.prepare(scan) for scan in scans]
+    network = descriptor.initialise(0)
+    network.train()
+    optimiser = torch.optim.Adam(network.parameters(), lr=descriptor.training.learning_rate)
+    with torch.no_grad():
+        before = fixed_batch_loss(descriptor, inputs).item()
+    for _ in range(3):
+        optimiser.zero_grad()
+        fixed_batch_loss(descriptor, inputs).backward()
+        optimiser.step()
+    with torch.no_grad():
+        after = fixed_batch_loss(descriptor, inputs).item()
+    assert after < before - 1e-3, (before, after)

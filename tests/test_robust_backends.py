@@ -267,3 +267,7 @@ def test_robust_backend_findings_read_the_table_rows():
     assert rows["holds"].tolist() == ["yes", "no", "yes", "yes", "yes"]
     assert rows["ours"].iloc[1] == "0.500 vs 0.400 m (huber)"
     assert claim_rows({}, robust_backend_findings())["holds"].eq("n.a.").all()
+    # Top1 inserted no harmful factor: the share rejected is 0/0, n.a. and said so (not "nan").
+    table.loc[3, "harmful_rejected_share"] = np.nan
+    rows = claim_rows({"robust_backends": table}, robust_backend_findings())
+    assert rows["holds"].iloc[3] == "n.a." and rows["ours"].iloc[3] == "none to count (share of 0)"

@@ -139,7 +139,10 @@ def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, we
     assert training_record is None  # a bare state dict, the form of a released file
     network = LoGG3DNet()
     origin = load_strict(network, weights)
-    assert origin.sha256 == card["file"]["sha256"] and origin.text.startswith("released logg3d_net.pt")
+    assert origin.sha256 == card["file"]["sha256"]
+    assert origin.text.startswith(f"shipped logg3d_net.pt, trained on wt1, wt2 (step {card['best_step']} of 4")
+    card_path.write_text(json.dumps({**card, "file": {**card["file"], "sha256": "0" * 64}}))  # another version's
+    assert load_strict(LoGG3DNet(), weights).text.startswith("released logg3d_net.pt")
     assert states_equal(network.state_dict(), state)
     retrained = TrainingSetup.model_validate(setup.model_dump())
     assert retrained.config_hash() == setup.config_hash()

@@ -73,6 +73,10 @@ def test_qcsa_tables_are_written(finished_run):
     for name in ("qcs_sensitivity.tex", "qcs_ablation.tex", "lib_sparse.tex", "icp_dependence.tex"):
         assert r"\toprule" in (finished_run / "results" / "library_test" / "paper_tables" / name).read_text()
     assert (finished_run / "results" / "library_test" / "figures" / "delta_sweep.png").is_file()
+    retrieval = pd.read_csv(tables / "retrieval.csv", keep_default_na=False).set_index(["descriptor", "seq"])
+    # Every row names its checkpoint: the test config trains the learned families here (2 steps), none else has one.
+    assert retrieval.loc["minkloc3d_v2", "weights"].str.startswith("trained on tt01").all()
+    assert (retrieval.loc["scan_context_pp", "weights"] == "").all()
 
 
 def test_table_vi_and_the_robust_back_ends_are_written(finished_run):

@@ -7,8 +7,9 @@ sequences of the same descriptor family:
   fitted to the top-M scores whose motion-cluster pair is reference-positive;
   the null f0 is either the hard-negative one (top-M scores of non-adjacent
   reference-negative cluster pairs, QCSA and LLR Stage 2+) or the generic
-  non-loop one (every valid reference-negative score of the full matrix,
-  Stage 1). Both are 1-D Gaussian KDEs (scipy, Scott's bandwidth);
+  non-loop one (every valid reference-negative score of the full matrix, or of
+  the stored uniform sample of valid pairs of a "paths" score file, Stage 1).
+  Both are 1-D Gaussian KDEs (scipy, Scott's bandwidth);
 * the sorted hard-negative query maxima: per calibration query, the largest
   segment score T over its candidate paths that are clear hard negatives
   (overlap class HARD_NEGATIVE, :func:`qcsa.labels.classify_overlap`), so any
@@ -141,26 +142,27 @@ def likelihood_samples(
 def generic_null_samples(
     score_file: ScoreFile, labels: ReferenceLabels, max_samples: int, rng: np.random.Generator
 ) -> np.ndarray:
-    """Valid full-matrix scores of reference-negative cluster pairs, at most ``max_samples`` drawn uniformly."""
+    """Valid scores of reference-negative cluster pairs among the file's null pairs (the full matrix, or the
+    stored sample: :meth:`qcsa.scores.ScoreFile.null_pairs`), at most ``max_samples`` drawn uniformly."""
     check_pairing(score_file, labels)
-    q, t = np.nonzero(np.isfinite(score_file.scores))
+    q, t = score_file.null_pairs()
     clusters = labels.cluster_id
     negative = ~labels.is_positive(clusters[q], clusters[t])
     q, t = q[negative], t[negative]
     if len(q) > max_samples:
         keep = np.sort(rng.choice(len(q), size=max_samples, replace=False))
         q, t = q[keep], t[keep]
-    return score_file.scores[q, t].astype(np.float64)
+    return score_file.values(q, t).astype(np.float64)
 
 
 def check_pairing(score_file: ScoreFile, labels: ReferenceLabels) -> None:
     """ValueError unless the score file is within-sequence and has one row per labelled keyframe."""
     if score_file.is_cross_sequence:
         raise ValueError(f"{score_file.descriptor}/{score_file.query_seq}: calibration needs within-sequence scores")
-    if labels.n_keyframes != len(score_file.scores):
+    if labels.n_keyframes != score_file.n_queries:
         raise ValueError(
             f"{score_file.descriptor}/{score_file.query_seq}: labels for {labels.n_keyframes} keyframes, "
-            f"scores for {len(score_file.scores)}"
+            f"scores for {score_file.n_queries}"
         )
 
 
@@ -358,7 +360,7 @@ def fold_summary(fold: FoldCalibration, gamma: float) -> str:
 
 def segment_statistics(sequence: CalibrationSequence, llr_map: LlrMap) -> tuple[np.ndarray, np.ndarray]:
     """(hard-negative query maxima, hard-negative pair statistics) of one calibration sequence under a map."""
-    pair_llr = llr_map(pair_values(sequence.paths, sequence.score_file.scores))
+    pair_llr = llr_map(pair_values(sequence.paths, sequence.score_file.values))
     scores = path_scores(sequence.paths, pair_llr)
     statistic, best_class = pair_statistics(scores, sequence.classes)
     return hard_negative_query_maxima(scores, sequence.classes), statistic[best_class == OverlapClass.HARD_NEGATIVE]

@@ -373,6 +373,15 @@ class RetrievalConfig(Section):
     exclusion_frames: NonNegativeInt
 
 
+class ScoresConfig(Section):
+    """How score files are stored (``qcsa.scores``): the dense matrices, or only the pairs later stages read."""
+
+    storage: Literal["dense", "paths", "auto"]  # auto: dense up to dense_max_keyframes keyframes, paths above
+    dense_max_keyframes: PositiveInt
+    null_pairs: PositiveInt  # valid pairs sampled for the generic null of a "paths" file
+    seed: NonNegativeInt
+
+
 class AliasingConfig(Section):
     descriptor: Name
     revisit_radius_m: PositiveFloat
@@ -804,6 +813,7 @@ class PipelineConfig(Section):
     keyframes: KeyframeConfig
     labels: LabelsConfig
     retrieval: RetrievalConfig
+    scores: ScoresConfig
     aliasing: AliasingConfig
     descriptors: Annotated[dict[Name, DescriptorEntry], Field(min_length=1)]
     qcsa: QcsaConfig
@@ -839,6 +849,17 @@ class PipelineConfig(Section):
             if entry is None or not getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False):
                 raise ValueError(f"weights_training.training.{family}: not a learned family of descriptors")
             DescriptorEntry.model_validate(spec.family_entry(family, entry.model_dump()))
+        return self
+
+    @model_validator(mode="after")
+    def _score_storage(self) -> "PipelineConfig":
+        # SeqSLAM and the score-distribution figure (both in `all`) need dense files; qcsa.scores names the
+        # setting in its error when they meet a "paths" file, since "auto" decides by the keyframe count.
+        if self.scores.null_pairs < self.llr_tests.generic_null_max_samples:
+            raise ValueError(
+                f"scores.null_pairs ({self.scores.null_pairs}) must be at least llr_tests.generic_null_max_samples "
+                f"({self.llr_tests.generic_null_max_samples}): the generic null draws from that sample"
+            )
         return self
 
     @model_validator(mode="after")

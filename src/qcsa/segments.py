@@ -12,12 +12,14 @@ against another sequence (no exclusion; both sides may step ``stride``
 keyframes per pair), as the fixed-transfer evaluation needs.
 
 Every query is handled at once: the path positions form (N, M, S, n_max)
-index arrays, the pair values are one gather from the score matrix, and the
-score of every horizon is a cumulative sum along the last axis.
+index arrays, the pair values are one look-up in the score file (either
+storage, :mod:`qcsa.scores`), and the score of every horizon is a cumulative
+sum along the last axis.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,15 +119,26 @@ def anchored_paths(
     )
 
 
-def pair_values(paths: SegmentPaths, matrix: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-    """(N, M, S, n_max) float64 ``matrix[q, t]`` at every existing path position, NaN elsewhere.
+def pair_values(
+    paths: SegmentPaths, lookup: np.ndarray | Callable[[np.ndarray, np.ndarray], np.ndarray],
+    rows: np.ndarray | None = None,
+) -> np.ndarray:
+    """(N, M, S, n_max) float64 value of every existing path position, NaN elsewhere.
 
-    ``rows`` (the shape of ``paths.query_idx``) names the matrix row that holds each position's query
-    keyframe, for a matrix of only some query rows (the streaming admitter's look-ahead window); by
-    default the row is the query index itself.
+    ``lookup`` is a matrix indexed ``[q, t]`` or a function of (q, t) index
+    arrays returning their values (:meth:`qcsa.scores.ScoreFile.values`, which
+    answers for either score storage); a function is asked only about existing
+    positions. ``rows`` (the shape of ``paths.query_idx``) names the row that
+    holds each position's query keyframe, for values of only some query rows
+    (the streaming admitter's look-ahead window); by default the row is the
+    query index itself.
     """
     rows = paths.query_idx if rows is None else rows
-    values = np.asarray(matrix)[rows, paths.db_idx].astype(np.float64)
+    if callable(lookup):
+        values = np.full(paths.exists.shape, np.nan)
+        values[paths.exists] = lookup(rows[paths.exists], paths.db_idx[paths.exists])
+        return values
+    values = np.asarray(lookup)[rows, paths.db_idx].astype(np.float64)
     return np.where(paths.exists, values, np.nan)
 
 

@@ -16,6 +16,7 @@ from qcsa.io.keyframes import minimum_keyframes
 from qcsa.io.sources import parse_source, source_path
 from qcsa.provenance import code_hash, module_provenance
 from qcsa.report.claims_worlds import pipeline_hash, world_run_config
+from qcsa.scores import QUERY_BLOCK, resolve_storage
 
 # Validate the merged config (config.yaml + --configfile + --config) and write
 # the typed values back: nested --config values arrive as strings. A bad config
@@ -274,19 +275,45 @@ def keyframe_count(path):
     return np.load(path, mmap_mode="r").shape[0]
 
 
+def score_storage(n):
+    """The storage, "dense" or "paths", of a within-sequence score file of n keyframes (scores.storage)."""
+    return resolve_storage(config["scores"]["storage"], n, config["scores"]["dense_max_keyframes"])
+
+
+def stored_score_pairs(n):
+    """Pairs a within-sequence score file of n keyframes holds: n^2 when dense, the candidate-path positions
+    (n top_m directions h_max) and the null sample with "paths" storage (qcsa.scores)."""
+    if score_storage(n) == "dense":
+        return n * n
+    paths = score_paths()
+    return n * config["retrieval"]["top_m"] * len(paths["directions"]) * paths["h_max"] + config["scores"]["null_pairs"]
+
+
 def score_matrix_mem_mb(wildcards, input):
     """mem_mb of a (cross) score-matrix job: 1000 MB, the block distances over its descriptor stacks and
-    MATRIX_BYTES_PER_PAIR per (query, database) pair."""
+    MATRIX_BYTES_PER_PAIR per (query, database) pair it holds (a "paths" file: its stored pairs and one block of
+    QUERY_BLOCK queries)."""
     stacks = [input.queries, input.get("database", input.queries)]
-    pairs = keyframe_count(stacks[0]) * keyframe_count(stacks[1])
+    n = keyframe_count(stacks[0])
+    if "database" in input.keys():
+        pairs = n * keyframe_count(stacks[1])
+    else:
+        pairs = stored_score_pairs(n) + (QUERY_BLOCK * n if score_storage(n) == "paths" else 0)
     descriptor_bytes = sum(os.path.getsize(path) for path in set(stacks))
     return 1000 + ceil((BLOCK_MEMORY_PER_DESCRIPTOR_BYTE * descriptor_bytes + MATRIX_BYTES_PER_PAIR * pairs) / 1e6)
 
 
+def score_paths():
+    """What a "paths" score file covers (score_matrix): qcsa.directions and h_max, the largest n_max of
+    qcsa.horizon and every sweeps.horizon."""
+    horizons = [config["qcsa"]["horizon"], *config["sweeps"]["horizon"]]
+    return {"directions": config["qcsa"]["directions"], "h_max": max(int(h[1]) for h in horizons)}
+
+
 def score_files_mem_mb(wildcards, input):
-    """mem_mb of a job that loads the score matrices ``input.scores``: 1000 MB and MATRIX_BYTES_PER_PAIR per
-    pair of every matrix (all held at once)."""
-    pairs = sum(keyframe_count(path) ** 2 for path in input.scores)
+    """mem_mb of a job that loads the within-sequence score files ``input.scores``: 1000 MB and
+    MATRIX_BYTES_PER_PAIR per stored pair of every file (all held at once)."""
+    pairs = sum(stored_score_pairs(keyframe_count(path)) for path in input.scores)
     return 1000 + ceil(MATRIX_BYTES_PER_PAIR * pairs / 1e6)
 
 

@@ -68,7 +68,8 @@ rule extract_descriptors:
 
 
 rule score_matrix:
-    """Within-sequence score matrix (valid for t <= q - exclusion) with top-M candidates and yaw."""
+    """Within-sequence scores (valid for t <= q - exclusion) with top-M candidates and yaw: the dense matrices,
+    or with scores.storage "paths" only the top-M, candidate-path and null-sample pairs."""
     input:
         queries=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.npy",
     output:
@@ -87,6 +88,8 @@ rule score_matrix:
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
+        scores=config["scores"],
+        paths=score_paths(),
         code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
     script:
         "../scripts/score_matrix.py"

@@ -36,12 +36,13 @@ rule simulate_weights_sequence:
 
 
 rule train_weights_family:
-    """Train one learned family to early stopping on held-out recall@1: checkpoint and card (resumable)."""
+    """Train one learned family to early stopping on held-out recall@1: checkpoint, card and curves (resumable)."""
     input:
         sequences=expand(f"{WEIGHTS_SEQUENCES}/{{seq}}/keyframes.parquet", seq=WEIGHTS_TRAINING["sequences"]),
     output:
         weights=f"{WEIGHTS_DIR}/{{descriptor}}.pt",
         card=f"{WEIGHTS_DIR}/{{descriptor}}.json",
+        figure=f"{WEIGHTS_DIR}/{{descriptor}}.png",
     log:
         f"{LOGS}/train_weights/{{descriptor}}.log",
     benchmark:

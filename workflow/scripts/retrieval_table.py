@@ -36,6 +36,8 @@ for (descriptor, seq), path in scores.items():
                               aliasing.revisit_radius_m, aliasing.wrong_far_m))  # fmt: skip
 rows = pd.DataFrame(rows)
 summary = retrieval_summary(rows)
+for table in (rows, summary):  # the CSV names the checkpoint of every learned row (empty for handcrafted ones)
+    table["weights"] = table["descriptor"].map(weights).fillna("")
 log.info("\n%s", pd.concat([rows, summary]).to_string(index=False))
 caption = retrieval_caption(retrieval.exclusion_frames, aliasing.revisit_radius_m, aliasing.wrong_far_m, weights)
 write_table(rows, RETRIEVAL_COLUMNS, snakemake.output.tex, snakemake.output.csv, caption, "tab:retrieval", summary)

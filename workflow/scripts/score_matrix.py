@@ -1,5 +1,6 @@
-"""Score matrix and top-M retrieval of one descriptor: within a sequence, or queries of one sequence
-against the keyframes of another (cross-sequence), and the time the matrix took."""
+"""Score file and top-M retrieval of one descriptor: within a sequence (dense matrices, or with "paths" storage
+only the pairs later stages read), or queries of one sequence against the keyframes of another (cross-sequence,
+always dense), and the time the scoring took."""
 
 import json
 import time
@@ -8,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from qcsa.config import ScoresConfig
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.scores import ScoreFile, cross_score_matrix, score_matrix
+from qcsa.scores import ScoreFile, cross_score_matrix, paths_score_file, resolve_storage, score_matrix
 
 from script_logging import log_to_rule_log
 
@@ -17,19 +19,29 @@ log = log_to_rule_log(snakemake)
 torch.set_num_threads(snakemake.threads)
 params, wildcards = snakemake.params, snakemake.wildcards
 descriptor = build_descriptor(params.entry["kind"], params.entry["params"])
+m = params.retrieval["top_m"]
 queries = np.load(snakemake.input.queries)
 start = time.perf_counter()
 if "database" in snakemake.input.keys():
-    query_seq, database_seq, exclusion = wildcards.query_seq, wildcards.database_seq, -1
+    query_seq, database_seq, exclusion, storage = wildcards.query_seq, wildcards.database_seq, -1, "dense"
     scores, yaw = cross_score_matrix(descriptor, queries, np.load(snakemake.input.database))
 else:
     query_seq = database_seq = wildcards.seq
     exclusion = params.retrieval["exclusion_frames"]
-    scores, yaw = score_matrix(descriptor, queries, exclusion)
+    settings = ScoresConfig.model_validate(params.scores)
+    storage = resolve_storage(settings.storage, len(queries), settings.dense_max_keyframes)
+    if storage == "paths":
+        result = paths_score_file(
+            wildcards.descriptor, query_seq, descriptor, queries, exclusion, m=m,
+            directions=params.paths["directions"], h_max=params.paths["h_max"], null_pairs=settings.null_pairs,
+            rng=np.random.default_rng(settings.seed),
+        )  # fmt: skip
+    else:
+        scores, yaw = score_matrix(descriptor, queries, exclusion)
 seconds = time.perf_counter() - start
-result = ScoreFile.from_matrix(
-    wildcards.descriptor, query_seq, database_seq, exclusion, scores, yaw, params.retrieval["top_m"]
-)
-log.info("%s %s vs %s: %s scores in %.2f s", wildcards.descriptor, query_seq, database_seq, scores.shape, seconds)
+if storage == "dense":
+    result = ScoreFile.from_matrix(wildcards.descriptor, query_seq, database_seq, exclusion, scores, yaw, m)
+log.info("%s %s vs %s: %s storage, %d queries x %d database keyframes in %.2f s", wildcards.descriptor, query_seq,
+         database_seq, storage, result.n_queries, result.n_database, seconds)  # fmt: skip
 result.save(snakemake.output.scores)
 Path(snakemake.output.timing).write_text(json.dumps({"score_matrix_s": seconds}, indent=2) + "\n")

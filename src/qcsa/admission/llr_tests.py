@@ -68,7 +68,7 @@ def stage_admissions(
         raise ValueError(f"unknown LLR stage {stage!r} (expected one of {list(LLR_STAGES)})")
     paths = segment_paths(score_file.topm_idx, directions, tuple(horizon), score_file.exclusion)
     llr_map = fold.generic_llr if stage == "llr_vanilla" else fold.hard_negative_llr
-    pair_llr = llr_map(pair_values(paths, score_file.scores))
+    pair_llr = llr_map(pair_values(paths, score_file.values))
     if stage == "llr_pair_quantile":
         statistic = path_scores(paths, pair_llr).reshape(*paths.exists.shape[:2], -1).max(axis=2)
         boundary = fold.pair_boundary(tests.pair_quantile_gamma)

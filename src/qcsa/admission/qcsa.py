@@ -39,7 +39,7 @@ def query_segments(
     if score_file.is_cross_sequence:
         raise ValueError(f"{score_file.descriptor}: QCSA needs a within-sequence score file")
     paths = segment_paths(score_file.topm_idx, directions, horizon, score_file.exclusion)
-    scores = path_scores(paths, llr_map(pair_values(paths, score_file.scores)))
+    scores = path_scores(paths, llr_map(pair_values(paths, score_file.values)))
     return paths, best_segments(paths, scores)
 
 
@@ -75,8 +75,8 @@ def segment_representatives(
             "q": q,
             "t": t + database_offset,
             "rank": reps["rank"] + 1,
-            "score": score_file.scores[q, t].astype(np.float64),
-            "yaw": score_file.yaw[q, t].astype(np.float64),
+            "score": score_file.values(q, t).astype(np.float64),
+            "yaw": score_file.yaws(q, t).astype(np.float64),
             "segment_id": reps["anchor"],
             "role": reps["role"].astype(str),
         }

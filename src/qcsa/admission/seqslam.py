@@ -165,7 +165,8 @@ def seqslam_proposals(score_file: ScoreFile, config: SeqSlamConfig) -> pd.DataFr
             f"{score_file.descriptor}: SeqSLAM proposals need a within-sequence score file, "
             f"got {score_file.query_seq} against {score_file.database_seq}"
         )
-    matches = seqslam_matches(score_file.scores, config)
+    scores, yaw = score_file.dense_matrices("SeqSLAM (its contrast normalisation and trajectory search)")
+    matches = seqslam_matches(scores, config)
     if (matches.t > matches.q - score_file.exclusion).any():
         raise ValueError(
             f"{score_file.descriptor}/{score_file.query_seq}: a SeqSLAM match lies within the "
@@ -178,7 +179,7 @@ def seqslam_proposals(score_file: ScoreFile, config: SeqSlamConfig) -> pd.DataFr
             "t": matches.t,
             "rank": np.int64(1),
             "score": matches.score,
-            "yaw": score_file.yaw[matches.q, matches.t].astype(np.float64),
+            "yaw": yaw[matches.q, matches.t].astype(np.float64),
             "segment_id": np.int64(-1),
             "role": ROLE,
         }

@@ -94,7 +94,7 @@ def held_out_statistics(scores: np.ndarray, classes: np.ndarray) -> tuple[np.nda
 
 def fold_scores(score_file: ScoreFile, fold: FoldCalibration, paths: SegmentPaths) -> np.ndarray:
     """(N, M, S, n_max) T of every candidate path of the held-out sequence under the fold's LLR map."""
-    return path_scores(paths, fold.hard_negative_llr(pair_values(paths, score_file.scores)))
+    return path_scores(paths, fold.hard_negative_llr(pair_values(paths, score_file.values)))
 
 
 def fold_rows(

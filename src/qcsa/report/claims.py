@@ -386,7 +386,8 @@ def robust_backend_findings() -> tuple[Claim, ...]:
     def at_least(selector: Selector, column: str, bound: float) -> Check:
         def check(table: pd.DataFrame) -> Outcome:
             value = selector(table)[column]
-            return _verdict(f"{value:.3f}", value >= bound, value)
+            ours = f"{value:.3f}" if pd.notna(value) else "none to count (share of 0)"
+            return _verdict(ours, value >= bound, value)
 
         return check
 

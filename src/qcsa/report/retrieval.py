@@ -45,9 +45,9 @@ def retrieval_row(
     """
     if score_file.is_cross_sequence:
         raise ValueError(f"{score_file.descriptor}: the retrieval table needs a within-sequence score file")
-    if len(positions_xy) != len(score_file.scores):
+    if len(positions_xy) != score_file.n_queries:
         raise ValueError(
-            f"{score_file.descriptor}/{score_file.query_seq}: {len(score_file.scores)} scored keyframes "
+            f"{score_file.descriptor}/{score_file.query_seq}: {score_file.n_queries} scored keyframes "
             f"but {len(positions_xy)} reference positions"
         )
     quality = retrieval_quality(
@@ -105,11 +105,12 @@ def score_samples(score_file: ScoreFile, labels: ReferenceLabels, min_cluster_ga
     is reference-positive, or reference-negative with |c_q - c_t| >
     ``min_cluster_gap`` (:func:`qcsa.labels.likelihood_sample_masks`);
     ``reference_loops``: the full-matrix score of every keyframe-level reference
-    loop pair in the valid past.
+    loop pair in the valid past, so a "paths" score file raises :class:`qcsa.scores.ScoreStorageError`.
     """
     positive, hard_negative = likelihood_samples(score_file, labels, min_cluster_gap)
     q, t = labels.loop_pairs.T
-    loops = score_file.scores[q, t]
+    scores, _ = score_file.dense_matrices("the score-distribution figure (the score of every reference loop pair)")
+    loops = scores[q, t]
     return {"positive": positive, "hard_negative": hard_negative, "reference_loops": loops[np.isfinite(loops)]}
 
 

@@ -10,6 +10,7 @@ steps and seed, so their origin reads "trained on ...".
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -97,9 +98,27 @@ def load_strict(network: nn.Module, path: str | Path) -> WeightsOrigin:
         )
     network.load_state_dict(state, strict=True)
     digest = file_sha256(path)
-    if training is None:
-        return WeightsOrigin(f"released {path.name} (sha256 {digest[:12]})", digest)
-    return WeightsOrigin(training_text(training), digest)
+    if training is not None:
+        return WeightsOrigin(training_text(training), digest)
+    card = shipped_card(path, digest)
+    if card is not None:
+        trained_on = ", ".join(card["data"]["training"])
+        return WeightsOrigin(
+            f"shipped {path.name}, trained on {trained_on} (step {card['best_step']} of {card['steps']}, held-out "
+            f"recall@1 {card['best_recall_at_1']:.3f}; sha256 {digest[:12]})",
+            digest,
+        )
+    return WeightsOrigin(f"released {path.name} (sha256 {digest[:12]})", digest)
+
+
+def shipped_card(path: Path, digest: str) -> dict[str, Any] | None:
+    """The JSON card beside a checkpoint this project trained (``<name>.json``, weights/README.md) if its sha256
+    is the file's, else None (a released file, or a card of another version)."""
+    card_path = path.with_suffix(".json")
+    if not card_path.is_file():
+        return None
+    card = json.loads(card_path.read_text())
+    return card if card.get("file", {}).get("sha256") == digest else None
 
 
 def training_text(training: dict[str, Any]) -> str:

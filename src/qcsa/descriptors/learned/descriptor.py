@@ -19,8 +19,8 @@ float32 (256,); scores are distances (lower is better), yaw is NaN.
   ``quadruplet``.
 * ``minkloc3d_v2``: the released submap regime made from the scan (crop,
   ground cut, ``n_points`` points scaled into [-1, 1], ``quantization`` steps),
-  :mod:`qcsa.descriptors.learned.minkloc3dv2`, Euclidean distance; training
-  loss ``truncated_smooth_ap``.
+  :mod:`qcsa.descriptors.learned.minkloc3dv2`, cosine distance (the
+  similarity its training loss ``truncated_smooth_ap`` ranks by).
 """
 
 from __future__ import annotations
@@ -247,9 +247,9 @@ class LoGG3DNetDescriptor(LearnedDescriptor):
 
 
 class MinkLoc3Dv2Descriptor(LearnedDescriptor):
-    """MinkLoc3Dv2 on a PointNetVLAD-style submap made from the scan; Euclidean distance."""
+    """MinkLoc3Dv2 on a PointNetVLAD-style submap made from the scan; cosine distance."""
 
-    metric = "euclidean"
+    metric = "cosine"
 
     @validate_call
     def __init__(

@@ -19,7 +19,10 @@ outputs:
 * ``truncated_smooth_ap`` (MinkLoc3Dv2): a batch of ``places`` places x
   ``scans_per_place`` keyframes; 1 - mean over anchors and their
   ``positives_per_query`` most similar positives of the smoothed AP, with the
-  dot product as similarity and a sigmoid of temperature ``tau`` as the step.
+  cosine similarity (the release's ``similarity='cosine'``, on L2-normalised
+  embeddings) and a sigmoid of temperature ``tau`` as the step. On the raw dot
+  product the untrained network's similarities spread over tens of units
+  (norms ~15), every sigmoid saturates at tau = 0.01 and the gradient vanishes.
 
 Optimiser: Adam (``learning_rate``, ``weight_decay``), constant rate.
 
@@ -189,7 +192,8 @@ def truncated_smooth_ap_loss(
     embeddings: torch.Tensor, positive: torch.Tensor, negative: torch.Tensor, cfg: SmoothApTraining
 ) -> torch.Tensor:
     """1 - mean truncated smooth AP of a ``place_batch`` given (B, B) positive / negative masks."""
-    similarity = embeddings @ embeddings.T
+    unit = torch.nn.functional.normalize(embeddings, dim=1)
+    similarity = unit @ unit.T
     ranked = similarity.detach().masked_fill(~positive, float("-inf"))
     k = min(cfg.positives_per_query, len(embeddings) - 1)
     closest = torch.topk(ranked, k=k, dim=1).indices  # (B, k)
