@@ -494,8 +494,8 @@ descriptors:
     # Constructor arguments.
     params:
       # Checkpoint file, loaded strictly (released: weights/minkloc3dv2_{baseline,refined}.pth), or null = train on training_sequences.
-      weights: null
-      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/minkloc3d_v2.pt
+      # Default: the shipped checkpoint (snakemake -j2 train_weights on the weights_training routes; card and curves beside it).
+      weights: weights/minkloc3d_v2.pt
       # Points per submap, drawn from the cropped scan (released 4096).
       n_points: 4096
       # Quantisation step of the [-1, 1] submap coordinates (released 0.01).

@@ -32,7 +32,8 @@ def test_the_three_families_are_registered_learned_and_configured():
     for name in FAMILIES:
         assert issubclass(BUILTINS[name], LearnedDescriptor)
         descriptor = build_descriptor(name, default_params(name))
-        assert descriptor.weights is None and descriptor.threads == 2
+        shipped = {"minkloc3d_v2": "weights/minkloc3d_v2.pt"}.get(name)  # the default loads the shipped file
+        assert descriptor.weights == shipped and descriptor.threads == 2
     assert BUILTINS["overlap_transformer"].metric == "euclidean"
     assert BUILTINS["logg3d_net"].metric == "cosine"
     assert BUILTINS["minkloc3d_v2"].metric == "cosine"  # the similarity its smooth-AP loss ranks by
