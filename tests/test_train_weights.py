@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from qcsa.config import KeyframeConfig
-from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint
+from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint, resolve_weights_path
 from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
 from qcsa.descriptors.learned.train_weights import (
     WORLD_SEPARATION_M,
@@ -172,3 +172,18 @@ def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):
     n = len(sequence)
     assert not pooled.positive(1.0)[:n, n:].any() and pooled.negative(5.0)[:n, n:].all()
     assert pooled.positive(1.0)[:n, :n].any()  # the route revisits places within its own world
+
+
+def test_a_relative_weights_path_falls_back_to_the_repository(tmp_path, monkeypatch):
+    repository, workdir = tmp_path / "repo", tmp_path / "work"
+    (repository / "weights").mkdir(parents=True)
+    (repository / "weights" / "net.pt").write_bytes(b"shipped")
+    workdir.mkdir()
+    monkeypatch.chdir(workdir)
+    assert resolve_weights_path("weights/net.pt", repository) == str(repository / "weights" / "net.pt")
+    (workdir / "weights").mkdir()
+    (workdir / "weights" / "net.pt").write_bytes(b"the user's own")  # the working directory comes first
+    assert resolve_weights_path("weights/net.pt", repository) == "weights/net.pt"
+    assert resolve_weights_path("missing.pt", repository) == "missing.pt"  # left for the validator to name
+    assert resolve_weights_path(None, repository) is None
+    assert resolve_weights_path(str(tmp_path / "abs.pt"), repository) == str(tmp_path / "abs.pt")

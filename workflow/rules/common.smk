@@ -10,6 +10,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from qcsa.config import ConfigError, validate_config
+from qcsa.descriptors.learned.checkpoints import resolve_weights_path
 from qcsa.descriptors.learned.train_weights import training_setup
 from qcsa.descriptors.registry import plugin_module, resolve_kind
 from qcsa.io.keyframes import minimum_keyframes
@@ -17,6 +18,11 @@ from qcsa.io.sources import parse_source, source_path
 from qcsa.provenance import code_hash, module_provenance
 from qcsa.report.claims_worlds import pipeline_hash, world_run_config
 from qcsa.scores import QUERY_BLOCK, resolve_storage
+
+# A relative weights path not found in the working directory names a repository file (the shipped weights/).
+for entry in config.get("descriptors", {}).values():
+    if isinstance(entry, dict) and isinstance(entry.get("params"), dict) and "weights" in entry["params"]:
+        entry["params"]["weights"] = resolve_weights_path(entry["params"]["weights"], workflow.basedir)
 
 # Validate the merged config (config.yaml + --configfile + --config) and write
 # the typed values back: nested --config values arrive as strings. A bad config

@@ -129,3 +129,13 @@ def training_text(training: dict[str, Any]) -> str:
 def save_trained(network: nn.Module, path: str | Path, training: dict[str, Any]) -> None:
     """Write ``network``'s state dict with its training record (sequences, steps, seed, ...)."""
     torch.save({"state_dict": network.state_dict(), TRAINING_KEY: training}, path)
+
+
+def resolve_weights_path(path: str | None, repository: str | Path) -> str | None:
+    """A descriptor's ``weights`` path as the jobs will open it: unchanged when absolute, null or present relative
+    to the working directory; else the repository's file at that relative path (the shipped ``weights/``) if it
+    exists, so a run with another working directory (``snakemake --directory``) finds the shipped checkpoints."""
+    if path is None or Path(path).is_absolute() or Path(path).exists():
+        return path
+    shipped = Path(repository) / path
+    return str(shipped) if shipped.is_file() else path

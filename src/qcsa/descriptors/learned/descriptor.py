@@ -52,7 +52,9 @@ DIMENSION = 256
 
 def _existing_file(path: str) -> str:
     if not Path(path).is_file():
-        raise ValueError(f"weights file {path!r} does not exist (relative paths start at the working directory)")
+        raise ValueError(
+            f"weights file {path!r} does not exist (relative paths start at the working directory, then the repository)"
+        )
     return path
 
 
