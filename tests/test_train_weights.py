@@ -2,6 +2,8 @@
 
 import hashlib
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ from qcsa.descriptors.learned.training import Places, ResumeError, ResumePoints,
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
 from qcsa.sim.generate import simulate_sequence
+from tests.conftest import ROOT
 from tests.synthetic_scans import default_params, pillars
 from tests.test_sim_world import tiny_simulation
 
@@ -187,3 +190,14 @@ def test_a_relative_weights_path_falls_back_to_the_repository(tmp_path, monkeypa
     assert resolve_weights_path("missing.pt", repository) == "missing.pt"  # left for the validator to name
     assert resolve_weights_path(None, repository) is None
     assert resolve_weights_path(str(tmp_path / "abs.pt"), repository) == str(tmp_path / "abs.pt")
+
+
+@pytest.mark.workflow
+def test_all_reads_the_shipped_checkpoints_and_never_trains_them():
+    """`all` on the default config, in the repository as a fresh clone runs it: the shipped weights/ files are
+    read, so no job of the training study (simulate_weights_sequence, train_weights_family) is planned."""
+    command = [sys.executable, "-m", "snakemake", "-n", "--nolock", "--snakefile", str(ROOT / "Snakefile"), "all"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "extract_descriptors" in result.stdout
+    assert "train_weights_family" not in result.stdout and "simulate_weights_sequence" not in result.stdout

@@ -1,6 +1,7 @@
 # Config validation, paths, helpers and every policy list the stage files share (see docs/architecture.md).
 # Stage files read these names and define none of their own lists that another file extends.
 
+import functools
 import os
 import sys
 from math import ceil
@@ -10,7 +11,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from qcsa.config import ConfigError, validate_config
-from qcsa.descriptors.learned.checkpoints import resolve_weights_path
+from qcsa.descriptors.learned.checkpoints import file_sha256, resolve_weights_path
 from qcsa.descriptors.learned.train_weights import training_setup
 from qcsa.descriptors.registry import plugin_module, resolve_kind
 from qcsa.io.keyframes import minimum_keyframes
@@ -225,11 +226,24 @@ def descriptor_threads(wildcards):
 
 
 def descriptor_weights(wildcards):
-    """{weights: checkpoint} of a learned family (the configured file, or the trained one if null); {} otherwise."""
-    if not is_learned(wildcards.descriptor):
+    """{weights: the checkpoint train_descriptor writes} of a learned family with weights: null; {} otherwise. A
+    configured file is no input but a param (configured_weights_sha256): as an input it would match the output of
+    train_weights_family, and `all` would retrain the shipped checkpoints."""
+    if not is_learned(wildcards.descriptor) or config["descriptors"][wildcards.descriptor]["params"]["weights"]:
         return {}
-    weights = config["descriptors"][wildcards.descriptor]["params"]["weights"]
-    return {"weights": weights if weights is not None else f"{RESULTS}/models/{wildcards.descriptor}.pt"}
+    return {"weights": f"{RESULTS}/models/{wildcards.descriptor}.pt"}
+
+
+@functools.cache
+def _file_sha256(path):
+    return file_sha256(path)
+
+
+def configured_weights_sha256(wildcards):
+    """SHA-256 of a learned family's configured checkpoint file (None without one): replacing the file reruns the
+    extractions that read it."""
+    weights = config["descriptors"][wildcards.descriptor]["params"].get("weights")
+    return _file_sha256(weights) if is_learned(wildcards.descriptor) and weights else None
 
 
 def proposal_horizon(policy):

@@ -62,6 +62,7 @@ rule extract_descriptors:
         runtime=20,
     params:
         entry=lambda wc: config["descriptors"][wc.descriptor],
+        weights_sha256=configured_weights_sha256,
         code=lambda wc: descriptor_code(EXTRACT_CODE, wc.descriptor),
     script:
         "../scripts/extract_descriptors.py"

@@ -25,7 +25,9 @@ sequence = load_sequence(Path(snakemake.input.keyframes).parent)
 scans = (sequence.scans.load(k) for k in progress_bar(range(len(sequence)), desc=snakemake.wildcards.descriptor))
 origin = None
 if isinstance(descriptor, LearnedDescriptor):
-    origin = descriptor.load_weights(snakemake.input.weights)
+    # The in-pipeline trained checkpoint is an input; a configured file is named by the entry (common.smk).
+    weights = snakemake.input.weights if "weights" in snakemake.input.keys() else entry["params"]["weights"]
+    origin = descriptor.load_weights(weights)
     log.info("weights: %s", origin.text)
     descriptors, seconds = descriptor.extract(scans, snakemake.threads)
 else:
