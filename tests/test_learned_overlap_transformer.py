@@ -7,7 +7,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from qcsa.descriptors.learned.checkpoints import WeightsError, load_strict
+from qcsa.descriptors.learned.checkpoints import WeightsError, load_strict, shipped_state_dict
 from qcsa.descriptors.learned.overlap_transformer import OverlapTransformerNet, range_image
 
 # Released state dict of pretrained_overlap_transformer.pth.tar, from the spec (descriptors.md §5):
@@ -181,3 +181,18 @@ def test_projection_rotation_by_whole_columns_is_a_column_shift():
     c, s = math.cos(angle), math.sin(angle)
     rotated = xyz @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
     assert np.array_equal(range_image(rotated, **PROJECTION), np.roll(range_image(xyz, **PROJECTION), -shift, axis=1))
+
+
+def test_shipped_file_stores_the_unused_modules_as_zeros_and_gives_the_same_descriptors(tmp_path):
+    torch.manual_seed(5)
+    trained = OverlapTransformerNet(64).eval()
+    path = tmp_path / "overlap_transformer.pt"
+    torch.save(shipped_state_dict(trained), path)
+    # The release's linear alone is 256 x 115200 float32 = 118 MB; the other weights about 75 MB.
+    assert path.stat().st_size < 80e6
+    loaded = OverlapTransformerNet(64)
+    load_strict(loaded, path)
+    assert float(loaded.linear.weight.abs().sum()) == 0.0
+    images = torch.randint(0, 40, (2, 1, 64, 24)).float()
+    with torch.inference_mode():
+        torch.testing.assert_close(loaded.eval()(images), trained(images), atol=0, rtol=0)

@@ -8,6 +8,10 @@
 # The library calibration every transfer job reads: fitted on all evaluation sequences at the main horizon.
 LIBRARY_CALIBRATION = f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/all.npz"
 TRANSFER_QCSA = qcsa_settings("delta", "horizon", "directions", "representatives")
+# The gate's requests are made at the loosest configured delta (as the library's QCSA proposals, common.smk),
+# a superset of every delta up to it; transfer_outcome picks the main delta's triggers among them, so a delta
+# override within that range reruns no transfer proposal or gate job.
+TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": LOOSEST_DELTA}
 TRANSFER_EVALUATION = config["transfer"]["evaluation"]
 
 
@@ -96,7 +100,7 @@ rule transfer_scores:
 
 
 rule transfer_proposals:
-    """QCSA's representatives of the query anchors that reach the library's a_delta: the gate's requests."""
+    """QCSA's representatives of the query anchors that reach the library's a_delta at the loosest delta."""
     input:
         scores=f"{TRANSFER}/scores/{{descriptor}}/{{query}}__{{database}}.npz",
         anchors=transfer_anchors_file("{query}", "{database}"),
@@ -112,7 +116,7 @@ rule transfer_proposals:
         mem_mb=1000,
         runtime=10,
     params:
-        qcsa=TRANSFER_QCSA,
+        qcsa=TRANSFER_PROPOSAL_QCSA,
         retrieval=config_keys("retrieval", "top_m"),
         evaluation=TRANSFER_EVALUATION,
         code=code("transfer_proposals.py"),

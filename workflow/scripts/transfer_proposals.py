@@ -1,5 +1,6 @@
 """QCSA's gate requests on one transfer evaluation and family: the representatives of the query anchors whose
-best segment reaches the library's a_delta (database indices after the query scans, qcsa.transfer_gate)."""
+best segment reaches the library's a_delta at params.qcsa.delta, the loosest configured delta (database indices
+after the query scans, qcsa.transfer_gate)."""
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.calibration import FoldCalibration

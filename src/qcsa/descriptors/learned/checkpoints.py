@@ -126,6 +126,18 @@ def training_text(training: dict[str, Any]) -> str:
     return f"trained on {', '.join(training['sequences'])} ({training['steps']} steps, seed {training['seed']})"
 
 
+def shipped_state_dict(network: nn.Module) -> dict[str, torch.Tensor]:
+    """``network``'s state dict for a shipped file: the entries of the modules its forward pass never reads
+    (``network.UNUSED_MODULES``, e.g. OverlapTransformer's release-only ``linear``, 118 MB) become zero-stride
+    zero tensors of their shape and dtype, which ``torch.save`` stores as one element: a strict load still finds
+    every key and shape, and the file does not carry weights nothing reads."""
+    unused = tuple(f"{name}." for name in getattr(network, "UNUSED_MODULES", ()))
+    return {
+        key: torch.zeros((), dtype=value.dtype).expand(value.shape) if key.startswith(unused) else value
+        for key, value in network.state_dict().items()
+    }
+
+
 def save_trained(network: nn.Module, path: str | Path, training: dict[str, Any]) -> None:
     """Write ``network``'s state dict with its training record (sequences, steps, seed, ...)."""
     torch.save({"state_dict": network.state_dict(), TRAINING_KEY: training}, path)

@@ -109,6 +109,9 @@ class NetVlad(nn.Module):
 class OverlapTransformerNet(nn.Module):
     """(B, 1, height, W) range images (any width W) -> (B, 256) L2-normalised descriptors."""
 
+    #: Modules of the released state dict that :meth:`forward` never reads (shipped as zeros, checkpoints.py).
+    UNUSED_MODULES = ("linear", "linear1", "linear2", "linear3", "bnl1", "bnl2", "bnl3")
+
     def __init__(self, height: int):
         super().__init__()
         if collapsed_height(height) != 1:

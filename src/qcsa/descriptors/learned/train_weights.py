@@ -13,7 +13,9 @@ Files written:
 
 * ``<family>.pt``: the network's state dict alone (name -> float32 / int64
   tensor, ``torch.save``), the form of a released checkpoint, so
-  :func:`~qcsa.descriptors.learned.checkpoints.load_strict` loads it as one.
+  :func:`~qcsa.descriptors.learned.checkpoints.load_strict` loads it as one;
+  modules the forward pass never reads are stored as zeros taking no space
+  (:func:`~qcsa.descriptors.learned.checkpoints.shipped_state_dict`).
 * ``<family>.json``, the card: ``family``, ``command``, ``config_hash`` (of
   :class:`TrainingSetup` without ``checkpoint_every``), ``setup`` (the entry
   trained, schedule, retrieval keys, data), ``data`` (keyframes per training
@@ -43,7 +45,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict
 
 from qcsa.config import PipelineConfig
-from qcsa.descriptors.learned.checkpoints import file_sha256
+from qcsa.descriptors.learned.checkpoints import file_sha256, shipped_state_dict
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.learned.training import ResumePoints, Validation, train
 from qcsa.descriptors.registry import build_descriptor
@@ -165,7 +167,7 @@ def train_family_weights(
         resume=ResumePoints(resume_path, setup.checkpoint_every, setup.config_hash()),
     )
     weights_path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(descriptor.network.state_dict(), weights_path)
+    torch.save(shipped_state_dict(descriptor.network), weights_path)
     steps = len(result.losses)
     card = {
         "family": setup.family,
