@@ -182,20 +182,29 @@ rule seqslam_factors:
 
 
 rule sparse_top1_factors:
-    """Sparse Top1+G-ICP: the dense gated Top1 factors of one descriptor cut to QCSA's factor budget."""
+    """Sparse Top1+G-ICP: every descriptor's dense gated Top1 factors cut to QCSA's factor budget, by each rule.
+
+    One job for every (rule, descriptor): a cut takes milliseconds, a job's start-up seconds.
+    """
     input:
-        top1=f"{RESULTS}/factors/top1/{{descriptor}}.parquet",
-        qcsa=qcsa_budget_factors,
+        # Descriptor order is params.descriptors in both lists.
+        top1=expand(f"{RESULTS}/factors/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        qcsa=expand(f"{RESULTS}/factors/qcsa/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
     output:
-        f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+        # Policy outermost (params.policies), then descriptor.
+        expand(
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+            policy=SPARSE_TOP1_POLICIES,
+            descriptor=DESCRIPTORS,
+        ),
     log:
-        f"{LOGS}/sparse_top1_factors/{{policy}}/{{descriptor}}.log",
-    wildcard_constraints:
-        policy="|".join(SPARSE_TOP1_POLICIES),
+        f"{LOGS}/sparse_top1_factors.log",
     conda:
         "../envs/qcsa.yaml"
     params:
         sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
+        policies=SPARSE_TOP1_POLICIES,
         code=code("sparse_top1_factors.py"),
     script:
         "../scripts/sparse_top1_factors.py"

@@ -178,6 +178,10 @@ ROBUST_BACKEND_KEYS = {
     "gnc_gm": ["inlier_probability", "gnc_max_iterations"],
     "pcm": ["inlier_probability"],
 }
+# The robust_backends keys the configured back ends read (a robust_backend job's params).
+ROBUST_BACKEND_SETTINGS = config_keys(
+    "robust_backends", *sorted({key for backend in ROBUST_BACKENDS for key in ROBUST_BACKEND_KEYS[backend]})
+)
 
 # The shipped checkpoints (train_weights.smk, outside `all`).
 WEIGHTS_TRAINING = config["weights_training"]
@@ -357,11 +361,6 @@ def transfer_gate_cache_dir(wildcards):
         return None
     evaluation = f"{wildcards.query}__{wildcards.database}"
     return os.path.join(RESULTS, config["gate"]["cache_dir"], "transfer", wildcards.descriptor, evaluation)
-
-
-def robust_backend_settings(wildcards):
-    """The robust_backends keys the job's back end reads (ROBUST_BACKEND_KEYS)."""
-    return config_keys("robust_backends", *ROBUST_BACKEND_KEYS[wildcards.backend])
 
 
 def weights_world(wildcards):

@@ -4,7 +4,10 @@
 
 
 rule robust_backend:
-    """One back end on one policy's factors for every descriptor and sequence: one run file."""
+    """Every back end on one policy's factors for every descriptor and sequence: one run file per back end.
+
+    One job per policy, not per (policy, back end): a back end takes seconds, a job's start-up as long.
+    """
     input:
         # Descriptor order is params.descriptors; sequence order params.sequences.
         factors=expand(
@@ -12,25 +15,26 @@ rule robust_backend:
         ),
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
     output:
-        f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv",
+        # Back-end order is params.backends.
+        expand(f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv", backend=ROBUST_BACKENDS, allow_missing=True),
     log:
-        f"{LOGS}/robust_backend/{{policy}}/{{backend}}.log",
+        f"{LOGS}/robust_backend/{{policy}}.log",
     benchmark:
-        f"{BENCHMARKS}/robust_backend/{{policy}}/{{backend}}.tsv"
+        f"{BENCHMARKS}/robust_backend/{{policy}}.tsv"
     wildcard_constraints:
         policy="|".join(ROBUST_POLICIES),
-        backend="|".join(ROBUST_BACKENDS),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=10,
+        runtime=20,
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
+        backends=ROBUST_BACKENDS,
         pgo=config["pgo"],
-        robust_backends=robust_backend_settings,
+        robust_backends=ROBUST_BACKEND_SETTINGS,
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("robust_backend.py"),
     script:

@@ -151,16 +151,30 @@ rule transfer_gate:
 
 
 rule transfer_outcome:
-    """The five Table VI policies on one evaluation and family: accepted, TP/FP and hard-negative counts."""
+    """The five Table VI policies on every evaluation of one family: accepted, TP/FP and hard-negative counts.
+
+    One job per family, not per (family, evaluation): an evaluation takes a fraction of a second.
+    """
     input:
-        scores=f"{TRANSFER}/scores/{{descriptor}}/{{query}}__{{database}}.npz",
-        anchors=transfer_anchors_file("{query}", "{database}"),
+        # Evaluation order is params.evaluations in every list.
+        scores=expand(
+            f"{TRANSFER}/scores/{{descriptor}}/{{evaluation}}.npz", evaluation=TRANSFER_EVALUATIONS, allow_missing=True
+        ),
+        anchors=[transfer_anchors_file(query, database) for query, database in TRANSFER_PAIRS],
         calibration=LIBRARY_CALIBRATION,
-        gate=f"{TRANSFER}/gate/{{descriptor}}/{{query}}__{{database}}.parquet",
+        gate=expand(
+            f"{TRANSFER}/gate/{{descriptor}}/{{evaluation}}.parquet",
+            evaluation=TRANSFER_EVALUATIONS,
+            allow_missing=True,
+        ),
     output:
-        f"{TRANSFER}/outcomes/{{descriptor}}/{{query}}__{{database}}.json",
+        expand(
+            f"{TRANSFER}/outcomes/{{descriptor}}/{{evaluation}}.json",
+            evaluation=TRANSFER_EVALUATIONS,
+            allow_missing=True,
+        ),
     log:
-        f"{LOGS}/transfer_outcome/{{descriptor}}/{{query}}__{{database}}.log",
+        f"{LOGS}/transfer_outcome/{{descriptor}}.log",
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -168,6 +182,8 @@ rule transfer_outcome:
         mem_mb=1000,
         runtime=10,
     params:
+        pairs=TRANSFER_PAIRS,
+        evaluations=TRANSFER_EVALUATIONS,
         qcsa=TRANSFER_QCSA,
         retrieval=config_keys("retrieval", "top_m"),
         evaluation=TRANSFER_EVALUATION,

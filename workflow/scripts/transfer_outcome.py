@@ -1,4 +1,4 @@
-"""The five Table VI policies on one transfer evaluation and family, with library thresholds only: counts."""
+"""The five Table VI policies on every transfer evaluation of one family, with library thresholds only: counts."""
 
 from qcsa.calibration import FoldCalibration
 from qcsa.config import (
@@ -22,15 +22,17 @@ qcsa = validate_subset(QcsaConfig, params.qcsa)
 settings = TransferSettings.from_config(
     qcsa, validate_subset(RetrievalConfig, params.retrieval), TransferEvaluationConfig.model_validate(params.evaluation)
 )
-evaluation = anchor_evaluation(ScoreFile.load(inputs.scores), TransferAnchors.load(inputs.anchors), settings)
-outcomes = evaluate_policies(
-    evaluation, FoldCalibration.load(inputs.calibration), delta=qcsa.delta, settings=settings,
-    tests=LlrTestConfig.model_validate(params.llr_tests), gate_table=read_gate_table(inputs.gate),
-    gate_config=GateConfig.model_validate(params.gate),
-)  # fmt: skip
-for policy, outcome in outcomes.items():
-    counts = outcome.counts
-    log.info("%s: acc %d, TP %d, FP %d, HN %d/%d", policy, counts.accepted, counts.tp, counts.fp,
-             outcome.hard_negatives.n_accepted, outcome.hard_negatives.n_hard_negative)  # fmt: skip
-write_outcome(outcomes, snakemake.output[0], descriptor=wildcards.descriptor, query_seq=wildcards.query,
-              database_seq=wildcards.database)  # fmt: skip
+calibration = FoldCalibration.load(inputs.calibration)
+tests, gate_config = LlrTestConfig.model_validate(params.llr_tests), GateConfig.model_validate(params.gate)
+for i, (query, database) in enumerate(params.pairs):
+    evaluation = anchor_evaluation(ScoreFile.load(inputs.scores[i]), TransferAnchors.load(inputs.anchors[i]), settings)
+    outcomes = evaluate_policies(
+        evaluation, calibration, delta=qcsa.delta, settings=settings, tests=tests,
+        gate_table=read_gate_table(inputs.gate[i]), gate_config=gate_config,
+    )  # fmt: skip
+    for policy, outcome in outcomes.items():
+        counts, hard_negatives = outcome.counts, outcome.hard_negatives
+        log.info("%s: %s: acc %d, TP %d, FP %d, HN %d/%d", params.evaluations[i], policy, counts.accepted, counts.tp,
+                 counts.fp, hard_negatives.n_accepted, hard_negatives.n_hard_negative)  # fmt: skip
+    write_outcome(outcomes, snakemake.output[i], descriptor=wildcards.descriptor, query_seq=query,
+                  database_seq=database)  # fmt: skip
