@@ -21,10 +21,13 @@ from qcsa.diagnostics.runtime import (
     aliasing_heavy_sequence,
     expected_verifier_ms,
     machine_description,
+    read_gate_timing,
     runtime_rows,
     time_family,
+    time_gate_requests,
     time_qcsa_admission,
     time_registrations,
+    write_gate_timing,
 )
 from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS
 from qcsa.labels import motion_clusters
@@ -136,31 +139,65 @@ def factor_set(evaluations: int, query_groups: int) -> FactorSet:
     return FactorSet(pd.DataFrame(columns=list(FACTOR_COLUMNS)), counters)
 
 
+def loosest_proposals(score_file: ScoreFile, fold: FoldCalibration) -> pd.DataFrame:
+    """QCSA's representatives at a delta looser than SETTINGS.delta: the proposals the gate timing reads."""
+    return triggered_representatives(score_file, fold, 0.999, SETTINGS.segments).triggered[list(PROPOSAL_COLUMNS)]
+
+
 def test_the_family_times_the_union_of_both_policies_gated_pairs():
     score_file, fold, gate, odometry = synthetic_sequence()
     top1 = top1_proposals(score_file)
+    timed = time_gate_requests(ListScans(N), [top1, loosest_proposals(score_file, fold)], SEQ, GATE)
     admission = time_qcsa_admission(score_file, fold, gate, odometry, SETTINGS, repeats=1)
     n_queries, n_qcsa = admission.n_queries, int(admission.evaluated.sum())
     factor_sets = {TOP1: factor_set(len(top1), n_queries), QCSA: factor_set(n_qcsa, n_queries)}
-    timing = time_family(score_file, fold, gate, ListScans(N), odometry, top1, factor_sets, SETTINGS, repeats=3)
+    timing = time_family(score_file, fold, gate, timed, odometry, top1, factor_sets, SETTINGS, repeats=3)
     union = pd.concat([top1[["q", "t"]], admission.evaluated_pairs[["q", "t"]]]).drop_duplicates()
     assert sorted(map(tuple, timing.registrations[["q", "t"]].values)) == sorted(map(tuple, union.values))
+    assert len(union) < len(timed)  # the timing sample is a superset; only the gated pairs are counted
+    selected = timed.set_index(["q", "t"]).loc[list(map(tuple, union.values))]
+    assert sorted(timing.registrations["gate_ms"]) == sorted(selected["gate_ms"])
     assert timing.gate_evaluations == {TOP1: len(top1), QCSA: n_qcsa} and timing.overhead_ms_q.shape == (3,)
     # The registration alone is part of the pair's timed work (preprocessing of both scans, then registration).
     assert (timing.registrations["align_ms"] <= timing.registrations["gate_ms"]).all()
 
 
+def test_a_gate_timing_without_a_gated_pair_is_refused():
+    score_file, fold, gate, odometry = synthetic_sequence()
+    top1 = top1_proposals(score_file)
+    timed = time_gate_requests(ListScans(N), [loosest_proposals(score_file, fold)], SEQ, GATE)  # not Top1's pairs
+    admission = time_qcsa_admission(score_file, fold, gate, odometry, SETTINGS, repeats=1)
+    n = admission.n_queries
+    factor_sets = {TOP1: factor_set(len(top1), n), QCSA: factor_set(int(admission.evaluated.sum()), n)}
+    with pytest.raises(ValueError, match="timed from other proposals"):
+        time_family(score_file, fold, gate, timed, odometry, top1, factor_sets, SETTINGS, repeats=1)
+
+
+def test_the_gate_timing_file_keeps_each_family_and_checks_the_sequence(tmp_path):
+    a = pd.DataFrame({"q": [5, 9], "t": [0, 1], "init_yaw": [0.1, 0.0], "gate_ms": [3.0, 4.0], "align_ms": [1.0, 2.0]})
+    b = a.iloc[:1].assign(gate_ms=7.0)
+    path = tmp_path / "gate_timing.parquet"
+    write_gate_timing({"d1": a, "d2": b}, "lib04", path)
+    pd.testing.assert_frame_equal(read_gate_timing(path, "d1", "lib04"), a)
+    pd.testing.assert_frame_equal(read_gate_timing(path, "d2", "lib04"), b.reset_index(drop=True))
+    with pytest.raises(ValueError, match="timed on .*lib04.* times lib02"):
+        read_gate_timing(path, "d1", "lib02")
+    with pytest.raises(ValueError, match="no timed pairs of d3"):
+        read_gate_timing(path, "d3", "lib04")
+
+
 def test_a_factor_file_of_other_settings_is_refused():
     score_file, fold, gate, odometry = synthetic_sequence()
     top1 = top1_proposals(score_file)
+    timed = time_gate_requests(ListScans(N), [top1, loosest_proposals(score_file, fold)], SEQ, GATE)
     admission = time_qcsa_admission(score_file, fold, gate, odometry, SETTINGS, repeats=1)
     n = admission.n_queries
     stale = {TOP1: factor_set(len(top1), n), QCSA: factor_set(int(admission.evaluated.sum()) + 1, n)}
     with pytest.raises(ValueError, match="other settings"):
-        time_family(score_file, fold, gate, ListScans(N), odometry, top1, stale, SETTINGS, repeats=1)
+        time_family(score_file, fold, gate, timed, odometry, top1, stale, SETTINGS, repeats=1)
     other_groups = {TOP1: factor_set(len(top1), n + 1), QCSA: factor_set(int(admission.evaluated.sum()), n + 1)}
     with pytest.raises(ValueError, match="query groups"):
-        time_family(score_file, fold, gate, ListScans(N), odometry, top1, other_groups, SETTINGS, repeats=1)
+        time_family(score_file, fold, gate, timed, odometry, top1, other_groups, SETTINGS, repeats=1)
 
 
 def test_registrations_are_timed_once_per_unique_pair():

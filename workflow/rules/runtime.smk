@@ -1,6 +1,41 @@
 # The runtime table (paper Sec. V-F, docs/architecture.md): QCSA's descriptor-stage overhead, G-ICP/q and the gate
 # cost on the aliasing-heavy sequence (or config runtime.sequence), timed in one thread (qcsa.diagnostics.runtime).
 # The timed sequence is chosen when the job runs, from the dataset table, so the inputs cover every sequence.
+# The registrations are timed in their own job over the proposals (QCSA's at the loosest delta), so that a delta
+# override repeats only the cheap admission timing.
+
+
+rule gate_timing:
+    """Every pair Top1 or QCSA (at the loosest delta) proposes on the timed sequence, registered afresh in one thread."""
+    input:
+        dataset=rules.dataset_table.output.csv,
+        keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
+        scans=expand(f"{RESULTS}/sequences/{{seq}}/scans", seq=SEQUENCES),
+        # Descriptor order is params.descriptors in both lists.
+        top1_proposals=expand(f"{RESULTS}/proposals/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        qcsa_proposals=expand(
+            f"{RESULTS}/proposals/{QCSA_PROPOSALS[MAIN_HORIZON]}/{{descriptor}}.parquet", descriptor=DESCRIPTORS
+        ),
+    output:
+        f"{RESULTS}/diagnostics/runtime/gate_timing.parquet",
+    log:
+        f"{LOGS}/gate_timing.log",
+    benchmark:
+        f"{BENCHMARKS}/gate_timing.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=30,
+    params:
+        descriptors=DESCRIPTORS,
+        sequences=SEQUENCES,
+        runtime=config_keys("runtime", "sequence"),
+        gate=GATE_SETTINGS,
+        code=code("gate_timing.py"),
+    script:
+        "../scripts/gate_timing.py"
 
 
 rule runtime_table:
@@ -8,7 +43,7 @@ rule runtime_table:
     input:
         dataset=rules.dataset_table.output.csv,
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
-        scans=expand(f"{RESULTS}/sequences/{{seq}}/scans", seq=SEQUENCES),
+        gate_timing=rules.gate_timing.output[0],
         # Descriptor outermost (params.descriptors), then sequence (params.sequences), in the next three lists.
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
         folds=expand(

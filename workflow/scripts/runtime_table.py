@@ -1,12 +1,11 @@
-"""The runtime table (LaTeX + CSV): QCSA's overhead, G-ICP/q and gate cost on the timed sequence, one thread."""
+"""The runtime table (LaTeX + CSV): QCSA's overhead (timed here, one thread), G-ICP/q and the gate cost (timed by
+gate_timing) on the timed sequence."""
 # ruff: noqa: E402 (the thread variables are set before numpy is imported)
 
 import os
 
 for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[variable] = "1"
-
-from pathlib import Path
 
 import pandas as pd
 
@@ -15,10 +14,11 @@ from qcsa.diagnostics.runtime import (
     AdmissionSettings,
     aliasing_heavy_sequence,
     machine_description,
+    read_gate_timing,
     runtime_rows,
     time_family_files,
 )  # fmt: skip
-from qcsa.io.sequence import load_sequence
+from qcsa.io.sequence import read_keyframes
 from qcsa.report.runtime import runtime_caption, write_runtime_table
 from qcsa.rule_inputs import keyed
 
@@ -30,8 +30,8 @@ runtime, qcsa = RuntimeConfig.model_validate(params.runtime), validate_subset(Qc
 labels, gate = LabelsConfig.model_validate(params.labels), GateConfig.model_validate(params.gate)
 descriptors, sequences = params.descriptors, params.sequences
 timed = aliasing_heavy_sequence(pd.read_csv(inputs.dataset), sequences, runtime.sequence)
-sequence = load_sequence(Path(keyed(inputs.keyframes, sequences)[timed.name]).parent)
-odometry = sequence.keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=float)
+keyframes = read_keyframes(keyed(inputs.keyframes, sequences)[timed.name])
+odometry = keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=float)
 per_sequence = {key: keyed(inputs[key], descriptors, sequences) for key in ("scores", "folds", "gate")}
 per_family = {key: keyed(inputs[key], descriptors) for key in ("top1_proposals", "top1_factors", "qcsa_factors")}
 machine = machine_description()
@@ -40,7 +40,8 @@ settings, timings = AdmissionSettings.from_config(qcsa, labels, gate), []
 for d in descriptors:
     files = {name: paths[d, timed.name] for name, paths in per_sequence.items()}
     files |= {key: paths[d] for key, paths in per_family.items()}
-    timings.append(time_family_files(files, sequence.scans, odometry, settings, runtime.repeats))
+    timed_pairs = read_gate_timing(inputs.gate_timing, d, timed.name)
+    timings.append(time_family_files(files, timed_pairs, odometry, settings, runtime.repeats))
 rows = runtime_rows(timings)
 log.info("\n%s", rows.to_string(index=False))
 caption = runtime_caption(timed, runtime.repeats, qcsa.delta, machine)

@@ -19,7 +19,10 @@ top-1 rate of the dataset table, :func:`aliasing_heavy_sequence`):
   its two stored scans: both scans preprocessed as the gate does (voxel grid and covariances,
   :func:`qcsa.gate.registration.prepare_scan`) and registered (:func:`qcsa.gate.registration.register`);
   reading the scans is not timed. ``align_ms`` is the registration alone (the gate table's
-  ``runtime_ms``).
+  ``runtime_ms``). The pairs are timed once, in their own job (:func:`time_gate_requests`), over the
+  proposal tables, which QCSA makes at the loosest configured delta: a superset of the pairs gated at
+  any delta up to it, from which :func:`time_family` selects the gated ones. A delta override thus
+  repeats the overhead timing, not the registrations.
 
 The expected online verifier cost per query (:func:`expected_verifier_ms`) is the descriptor-stage
 overhead plus G-ICP/q times the mean gate cost: Top1+G-ICP has no overhead beyond retrieval and gates
@@ -44,7 +47,7 @@ from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig, LabelsConfig, QcsaConfig
 from qcsa.gate.cache import gate_requests
 from qcsa.gate.registration import prepare_scan, register
-from qcsa.gate.table import read_gate_table, unique_requests
+from qcsa.gate.table import lookup, read_gate_table, unique_requests
 from qcsa.io.scans import ScanStore
 from qcsa.labels import motion_clusters
 from qcsa.metrics import query_groups
@@ -178,6 +181,48 @@ def time_registrations(scans: ScanStore, pairs: np.ndarray, init_yaw: np.ndarray
                          "align_ms": align_ms})  # fmt: skip
 
 
+def time_gate_requests(scans: ScanStore, proposals: list[pd.DataFrame], seq: str, config: GateConfig) -> pd.DataFrame:
+    """Every unique pair the proposal tables request on ``seq`` registered afresh in one thread
+    (:func:`time_registrations` columns): the sample :func:`time_family` selects the gated pairs from."""
+    pairs, init_yaw = gate_requests(proposals, seq)
+    return time_registrations(scans, pairs, init_yaw, config)
+
+
+#: Columns of the gate timing file (``diagnostics/runtime/gate_timing.parquet``): one row per timed pair.
+GATE_TIMING_COLUMNS = ("descriptor", "seq", "q", "t", "init_yaw", "gate_ms", "align_ms")
+
+
+def write_gate_timing(tables: dict[str, pd.DataFrame], seq: str, path: str | Path) -> None:
+    """Write the :func:`time_gate_requests` table of each descriptor on ``seq`` as one gate timing file."""
+    rows = [table.assign(descriptor=descriptor, seq=seq) for descriptor, table in tables.items()]
+    frame = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(GATE_TIMING_COLUMNS))
+    frame[list(GATE_TIMING_COLUMNS)].to_parquet(path, index=False)
+
+
+def read_gate_timing(path: str | Path, descriptor: str, seq: str) -> pd.DataFrame:
+    """One descriptor's rows of a gate timing file (:func:`time_registrations` columns); ValueError when the
+    file timed another sequence or lacks the descriptor or a column."""
+    frame = pd.read_parquet(path)
+    missing = sorted(set(GATE_TIMING_COLUMNS) - set(frame.columns))
+    if missing:
+        raise ValueError(f"{path}: not a gate timing file (missing columns {missing})")
+    if len(frame) and set(frame["seq"]) != {seq}:
+        raise ValueError(f"{path}: timed on {sorted(set(frame['seq']))}, the runtime table times {seq}")
+    rows = frame[frame["descriptor"] == descriptor]
+    if rows.empty:
+        raise ValueError(f"{path}: no timed pairs of {descriptor}")
+    return rows.drop(columns=["descriptor", "seq"]).reset_index(drop=True)
+
+
+def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str) -> pd.DataFrame:
+    """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, sorted by (q, t);
+    ValueError naming ``source`` if one was not timed (a table timed from other proposals)."""
+    try:
+        return lookup(timed, pairs).sort_values(["q", "t"], ignore_index=True)
+    except KeyError as exc:
+        raise ValueError(f"{source}: {exc.args[0]}: it was timed from other proposals than the factors'") from None
+
+
 def expected_verifier_ms(gicp_q: float, gate_mean_ms: float, overhead_ms_q: float = 0.0) -> float:
     """Expected online verifier cost per query, ms: ``overhead_ms_q + gicp_q * gate_mean_ms``."""
     return overhead_ms_q + gicp_q * gate_mean_ms
@@ -199,7 +244,7 @@ def time_family(
     score_file: ScoreFile,
     fold: FoldCalibration,
     gate_table: pd.DataFrame,
-    scans: ScanStore,
+    timed_pairs: pd.DataFrame,
     odometry_xyz: np.ndarray,
     top1_proposals: pd.DataFrame,
     factor_sets: dict[str, FactorSet],
@@ -208,8 +253,9 @@ def time_family(
 ) -> FamilyTiming:
     """Overhead, G-ICP/q counters and gate cost of one family on the score file's sequence.
 
-    ``factor_sets`` are the TOP1 and QCSA factor files of the family (their counters give G-ICP/q);
-    ``top1_proposals`` Top1's proposals (every one is gated).
+    ``timed_pairs`` is the family's :func:`time_gate_requests` table of the sequence (a superset of the
+    gated pairs); ``factor_sets`` are the TOP1 and QCSA factor files of the family (their counters give
+    G-ICP/q); ``top1_proposals`` Top1's proposals (every one is gated).
     """
     seq = score_file.query_seq
     admission = time_qcsa_admission(score_file, fold, gate_table, odometry_xyz, settings, repeats)
@@ -224,8 +270,8 @@ def time_family(
             f"the timed QCSA admission evaluates {int(admission.evaluated.sum())} pairs on {seq}, its factor "
             f"file counts {evaluations[QCSA]}: the factors were made with other settings"
         )
-    pairs, init_yaw = gate_requests([top1_proposals, admission.evaluated_pairs], seq)
-    registrations = time_registrations(scans, pairs, init_yaw, settings.gate)
+    pairs, _ = gate_requests([top1_proposals, admission.evaluated_pairs], seq)
+    registrations = gated_registrations(timed_pairs, pairs, f"the gate timing of {score_file.descriptor} on {seq}")
     log.info(
         "%s/%s: %d queries, overhead %s ms/q, G-ICP evaluations %s, %d unique gated pairs: mean %.1f ms",
         score_file.descriptor, seq, admission.n_queries, np.round(admission.ms_per_query, 3), evaluations,
@@ -237,7 +283,7 @@ def time_family(
 
 def time_family_files(
     files: dict[str, str | Path],
-    scans: ScanStore,
+    timed_pairs: pd.DataFrame,
     odometry_xyz: np.ndarray,
     settings: AdmissionSettings,
     repeats: int,
@@ -248,7 +294,7 @@ def time_family_files(
         ScoreFile.load(files["scores"]),
         FoldCalibration.load(files["folds"]),
         read_gate_table(files["gate"]),
-        scans,
+        timed_pairs,
         odometry_xyz,
         read_proposals(files["top1_proposals"]),
         {TOP1: FactorSet.load(files["top1_factors"]), QCSA: FactorSet.load(files["qcsa_factors"])},
