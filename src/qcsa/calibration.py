@@ -38,7 +38,6 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
-from scipy import special, stats
 
 from qcsa.config import LabelsConfig
 from qcsa.io.atomic import atomic_write
@@ -82,6 +81,8 @@ class LlrMap:
 
 def _log_density(sample: np.ndarray, grid: np.ndarray, min_bandwidth: float, name: str, warnings: list[str]):
     """Log of the Gaussian KDE of ``sample`` on ``grid``, bandwidth floored at ``min_bandwidth``."""
+    from scipy import special, stats  # only the fit needs them: the many jobs that read a fold start faster
+
     std = float(np.std(sample, ddof=1)) if np.ptp(sample) > 0 else 0.0
     scott = len(sample) ** (-1.0 / 5.0)
     if std * scott >= min_bandwidth:
