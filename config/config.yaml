@@ -291,6 +291,10 @@ aliasing:
   # Top-1 farther than this from the query is a wrong, look-alike place, metres.
   wrong_far_m: 5.0
 
+# The entries of descriptors below that the DAG runs, in this order (null: all of them); a list replaces it whole,
+# e.g. --config run_descriptors='[scan_context_pp, minkloc3d_v2]' for a quick run of two families.
+run_descriptors: null
+
 # Global descriptors: name -> {kind, params}. kind is a built-in (scan_context_pp,
 # lidar_iris, ndt_map_code, ring_pp; learned: overlap_transformer, logg3d_net,
 # minkloc3d_v2) or "package.module:Class" for your own

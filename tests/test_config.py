@@ -98,3 +98,17 @@ def test_exported_json_schema_is_current():
 
     exported = json.loads((ROOT / "workflow" / "schemas" / "config.schema.json").read_text())
     assert exported == config_json_schema(), "run: python tools/export_config_schema.py"
+
+
+def test_run_descriptors_selects_entries_and_keeps_the_aliasing_descriptor(default_config):
+    assert validate_config(default_config).run_descriptor_names() == list(default_config["descriptors"])
+    default_config["run_descriptors"] = ["minkloc3d_v2", "scan_context_pp"]
+    assert validate_config(default_config).run_descriptor_names() == ["minkloc3d_v2", "scan_context_pp"]
+    for names, message in (
+        (["scan_context_pp", "nowhere"], r"must name distinct entries of descriptors.*unknown: \['nowhere'\]"),
+        (["scan_context_pp", "scan_context_pp"], "must name distinct entries"),
+        (["ring_pp"], r"aliasing\.descriptor 'scan_context_pp' is not one of the descriptors run: \['ring_pp'\]"),
+    ):
+        default_config["run_descriptors"] = names
+        with pytest.raises(ConfigError, match=message):
+            validate_config(default_config)

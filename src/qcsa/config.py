@@ -816,6 +816,8 @@ class PipelineConfig(Section):
     scores: ScoresConfig
     aliasing: AliasingConfig
     descriptors: Annotated[dict[Name, DescriptorEntry], Field(min_length=1)]
+    # The entries of descriptors the DAG runs, in this order; None: every entry.
+    run_descriptors: Annotated[list[Name], Field(min_length=1)] | None = None
     qcsa: QcsaConfig
     llr_tests: LlrTestConfig
     gate: GateConfig
@@ -862,17 +864,29 @@ class PipelineConfig(Section):
             )
         return self
 
+    def run_descriptor_names(self) -> list[str]:
+        """The descriptor entries the DAG runs: ``run_descriptors``, or every entry of ``descriptors``."""
+        return list(self.descriptors) if self.run_descriptors is None else list(self.run_descriptors)
+
     @model_validator(mode="after")
     def _sequences(self) -> "PipelineConfig":
-        if self.aliasing.descriptor not in self.descriptors:
+        if self.run_descriptors is not None:
+            unknown = [name for name in self.run_descriptors if name not in self.descriptors]
+            if unknown or len(set(self.run_descriptors)) != len(self.run_descriptors):
+                raise ValueError(
+                    f"run_descriptors {self.run_descriptors} must name distinct entries of descriptors "
+                    f"({sorted(self.descriptors)}); unknown: {unknown}"
+                )
+        if self.aliasing.descriptor not in self.run_descriptor_names():
             raise ValueError(
-                f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of descriptors: "
-                f"{sorted(self.descriptors)}"
+                f"aliasing.descriptor {self.aliasing.descriptor!r} is not one of the descriptors run: "
+                f"{self.run_descriptor_names()}"
             )
         untrained = [
             name
             for name, entry in self.descriptors.items()
-            if getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False)
+            if name in self.run_descriptor_names()
+            and getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False)
             and entry.params["weights"] is None
         ]
         if untrained and not self.training_sequences:

@@ -43,7 +43,7 @@ BENCHMARKS = f"{RESULTS}/benchmarks"
 PAPER_TABLES = config["paper_tables_dir"]
 SEQUENCES = config["sequences"]
 TRAINING_SEQUENCES = config["training_sequences"]
-DESCRIPTORS = list(config["descriptors"])
+DESCRIPTORS = VALIDATED_CONFIG.run_descriptor_names()
 SCRIPTS = os.path.join(workflow.basedir, "workflow", "scripts")
 
 
