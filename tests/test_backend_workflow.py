@@ -21,7 +21,8 @@ pytestmark = pytest.mark.workflow
 
 RESULTS = "results/library_test"
 SEQUENCES = ("t01", "t02")
-DESCRIPTORS = tuple(yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"])
+# The families config/test.yaml runs.
+DESCRIPTORS = tuple(yaml.safe_load((ROOT / "config" / "test.yaml").read_text())["run_descriptors"])
 TARGETS = [
     f"{RESULTS}/paper_tables/lib_sparse.tex",
     f"{RESULTS}/paper_tables/icp_dependence.tex",

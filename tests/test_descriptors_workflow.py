@@ -21,7 +21,7 @@ def snakemake(workdir, *args):
         "--snakefile", str(ROOT / "Snakefile"),
         "--directory", str(workdir),
         "--configfile", str(ROOT / "config" / "test.yaml"),
-        "--config", f"descriptors={PLUGIN}",
+        "--config", f"descriptors={PLUGIN}", "run_descriptors=[scan_context_pp, toy]",
         "--", *args,
     ]  # fmt: skip
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))

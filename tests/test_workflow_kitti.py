@@ -123,6 +123,8 @@ def write_overlay(workdir, root, default_config):
         "source": {"root": str(root)},
         "sequences": ["00", "02"],
         "training_sequences": ["01"],
+        # One family: this run checks the reader and the odometry, test_workflow every stage's families.
+        "run_descriptors": ["scan_context_pp"],
         # One sweep point each: the sensitivity table's machinery runs, on the main operating point.
         "sweeps": {"delta": [default_config["qcsa"]["delta"]], "horizon": [default_config["qcsa"]["horizon"]]},
     }
