@@ -44,10 +44,11 @@ def test_editing_rosbag_changes_only_the_reader_scripts_hashes(monkeypatch):
 
 def test_gate_table_readers_do_not_depend_on_registration():
     # The factor jobs read gate tables; a change to the G-ICP backends must not rerun them. The gate and the
-    # runtime table (which times registrations afresh) register pairs themselves, and so does the transfer gate.
+    # runtime table's gate timing (which times registrations afresh) register pairs themselves, and so does the
+    # transfer gate; the runtime table shares the timing module (qcsa.diagnostics.runtime).
     registration = PACKAGE_DIR / "gate" / "registration.py"
     dependent = {script.name for script in SCRIPTS if registration in dependency_files(script)}
-    assert dependent == {"gate.py", "runtime_table.py", "transfer_gate.py"}, (
+    assert dependent == {"gate.py", "gate_timing.py", "runtime_table.py", "transfer_gate.py"}, (
         f"gate/registration.py is in the code-hash closure of {sorted(dependent)}"
     )
 

@@ -17,6 +17,7 @@ adding a config key anywhere would rerun every job of the pipeline.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -45,8 +46,16 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _imports(path: Path) -> set[str]:
-    """Absolute module names a source file imports (``from a import b`` yields a and a.b)."""
+def _imports(path: Path) -> frozenset[str]:
+    """Absolute module names a source file imports (``from a import b`` yields a and a.b), parsed once per
+    version of the file: Snakefile parsing hashes about fifty scripts that share most modules."""
+    status = path.stat()
+    return _parsed_imports(path, status.st_mtime_ns, status.st_size)
+
+
+@functools.cache
+def _parsed_imports(path: Path, mtime_ns: int, size: int) -> frozenset[str]:
+    """:func:`_imports` of one version of the file (its modification time and size key the cache)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     package = _module_name(path) if path.name == "__init__.py" else _module_name(path).rpartition(".")[0]
     names: set[str] = set()
@@ -61,7 +70,7 @@ def _imports(path: Path) -> set[str]:
                 module = node.module or ""
             names.add(module)
             names.update(f"{module}.{alias.name}" for alias in node.names)
-    return names
+    return frozenset(names)
 
 
 def _with_parents(module: str) -> list[str]:
