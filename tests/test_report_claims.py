@@ -10,6 +10,7 @@ from qcsa.report.claims import (
     FINDINGS,
     NOT_BUILT,
     TABLE_SOURCES,
+    TIMED_CLAIMS,
     Claim,
     claim_rows,
     claims_caption,
@@ -283,3 +284,16 @@ def test_latex_has_one_row_per_claim_and_escapes(tmp_path):
     back = pd.read_csv(tmp_path / "tables" / "claims.csv", keep_default_na=False)
     assert list(back.columns) == list(CLAIMS_CSV_COLUMNS)
     assert back.equals(rows)
+
+
+def test_a_timed_claim_prints_its_numbers_in_the_csv_only(tmp_path):
+    rows = claim_rows(paper_tables())
+    timed = rows["claim"].isin(TIMED_CLAIMS)
+    assert timed.sum() == 1 and rows.loc[timed, "ours"].iloc[0] == "164.6 vs 224.2 ms/q"
+    tex = claims_latex(rows, "caption")
+    assert "vs 224.2 ms/q & yes" not in tex and "ms/q & timed: see runtime.tex & timed" in tex
+    assert "0.723 & yes" in tex  # the G-ICP/q claim of the same block is a count, printed as always
+    write_claims(rows, tmp_path / "claims.tex", tmp_path / "claims.csv", "caption")
+    assert pd.read_csv(tmp_path / "claims.csv", keep_default_na=False).loc[timed.to_numpy(), "ours"].iloc[0] == (
+        "164.6 vs 224.2 ms/q"
+    )

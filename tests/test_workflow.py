@@ -3,7 +3,7 @@
 import pandas as pd
 import pytest
 
-from tests.conftest import run_snakemake
+from tests.conftest import copy_workdir, run_snakemake
 
 pytestmark = pytest.mark.workflow
 
@@ -100,6 +100,19 @@ def test_table_vi_and_the_robust_back_ends_are_written(finished_run):
     assert (studied["kept"] <= studied["factors"]).all()
     claims = pd.read_csv(tables / "claims.csv")
     assert not claims.loc[claims["table"] == "VI", "ours"].str.contains("table not built").any()
+
+
+def test_retimed_runtime_leaves_every_other_tracked_table_byte_identical(finished_run, tmp_path):
+    # The timings are measured afresh (one core, so unlike the first run's); only runtime.tex may change.
+    workdir = copy_workdir(finished_run, tmp_path / "retimed")
+    tables = workdir / "results" / "library_test" / "paper_tables"
+    before = {path.name: path.read_bytes() for path in tables.glob("*.tex")}
+    result = run_snakemake(workdir, "all", "-j1", "--forcerun", "gate_timing")
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert {"gate_timing", "runtime_table", "claims_table"} <= set(planned_jobs(result.stdout))
+    after = {path.name: path.read_bytes() for path in tables.glob("*.tex")}
+    assert after.keys() == before.keys()
+    assert [name for name in before if name != "runtime.tex" and after[name] != before[name]] == []
 
 
 def test_bad_config_fails_before_any_job(tmp_path):

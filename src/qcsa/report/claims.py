@@ -67,6 +67,9 @@ class Claim:
     text: str
     paper: str
     check: Check
+    #: Its numbers are wall times of this machine under its load: tracked LaTeX tables name the runtime table
+    #: instead of printing them (:func:`tracked_cells`); the CSV keeps them.
+    timed: bool = False
 
 
 class MissingRow(LookupError):
@@ -348,7 +351,7 @@ CLAIMS = (
     Claim("VI", "QCSA's HN-acc is below HardNeg LLR Test's", "0.029 vs 0.046",
           _compare(_aggregate(QCSA), _aggregate("llr_hardneg"), "hn_acc", "{:.3f}", operator.lt)),
     Claim("runtime", "QCSA's expected online verifier cost per query is below Top1+G-ICP's", "164.6 vs 224.2 ms/q",
-          _compare(_aggregate(QCSA), _aggregate("top1"), "verifier_ms_q", "{:.1f}", operator.lt, " ms/q")),
+          _compare(_aggregate(QCSA), _aggregate("top1"), "verifier_ms_q", "{:.1f}", operator.lt, " ms/q"), timed=True),
     Claim("runtime", "On the aliasing-heavy sequence QCSA runs G-ICP on fewer than one candidate per query", "0.723",
           _below(_aggregate(QCSA), "gicp_q", 1.0, "{:.3f}")),
 )  # fmt: skip
@@ -456,6 +459,17 @@ def claim_rows(tables: Mapping[str, pd.DataFrame], claims: tuple[Claim, ...] = C
     return pd.DataFrame(rows, columns=list(CLAIMS_CSV_COLUMNS))
 
 
+TIMED_CLAIMS = frozenset(claim.text for claim in CLAIMS if claim.timed)
+#: The ours and holds cells of a timed claim in a tracked LaTeX table.
+TIMED_CELLS = ("timed: see runtime.tex", "timed")
+
+
+def tracked_cells(row: Mapping[str, str]) -> tuple[str, str]:
+    """The ours and holds cells of a claims row in a tracked LaTeX table: a timed claim's numbers and verdict
+    change with the machine and its load, so they are left to the runtime table and the CSV."""
+    return TIMED_CELLS if row["claim"] in TIMED_CLAIMS else (row["ours"], row["holds"])
+
+
 def claims_caption(dataset: str, delta: float, horizon: list[int], descriptors: list[str], sequences: list[str]) -> str:
     """The LaTeX caption: the dataset and configuration that produced the table, and how to read it."""
     return (
@@ -463,7 +477,8 @@ def claims_caption(dataset: str, delta: float, horizon: list[int], descriptors: 
         f"{len(descriptors)} descriptor families, sequences {escape_latex(', '.join(sequences))}, "
         f"$\\delta={delta:g}$, horizon $[{horizon[0]}, {horizon[1]}]$. Paper: the paper's numbers for the claim; "
         "ours: this run's in the same form, computed from the other tables' CSVs; holds: whether ours pass the "
-        "test stated in the claim (n.a.: the table is not built, a row is absent or a value is undefined). "
+        "test stated in the claim (n.a.: the table is not built, a row is absent or a value is undefined; timed: "
+        "wall times of this machine, in the runtime table). "
         "Rows whose paper entry is ``not reported'', ``assumed'' or ``delta by construction'' are findings beyond "
         "the paper, from this pipeline's diagnostics."
     )
@@ -480,7 +495,7 @@ def claims_latex(rows: pd.DataFrame, caption: str, label: str = "tab:claims") ->
         if row["table"] != previous:
             lines.append(r"\midrule")
         name = "" if row["table"] == previous else row["table"]
-        cells = [name, row["claim"], row["paper"], row["ours"], row["holds"]]
+        cells = [name, row["claim"], row["paper"], *tracked_cells(row)]
         lines.append(" & ".join(format_cell(c, "{}") for c in cells) + r" \\")
         previous = row["table"]
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table*}", ""]

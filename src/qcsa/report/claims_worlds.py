@@ -19,7 +19,7 @@ from typing import Any
 import pandas as pd
 
 from qcsa.config import validate_config
-from qcsa.report.claims import CLAIMS_CSV_COLUMNS
+from qcsa.report.claims import CLAIMS_CSV_COLUMNS, TIMED_CLAIMS, tracked_cells
 from qcsa.report.tables import escape_latex, format_cell, latex_opening
 
 CLAIMS_WORLDS_COLUMNS = ("world", "dataset", *CLAIMS_CSV_COLUMNS)
@@ -108,21 +108,22 @@ def claims_worlds_caption(
 
 def claims_worlds_latex(rows: pd.DataFrame, caption: str, label: str = "tab:claims_worlds") -> str:
     """The stacked claims as a booktabs ``table*``: a header line per world with its yes/no/n.a. counts."""
-    counts = holds_counts(rows)
+    counts = holds_counts(rows[~rows["claim"].isin(TIMED_CLAIMS)])
     lines = [
         *latex_opening(caption, label, "lp{7.0cm}p{3.2cm}p{3.6cm}l", wide=True, tabcolsep_pt=3),
         r"Table & Claim (test) & Paper & Ours & Holds \\",
     ]
     for world, block in rows.groupby("world", sort=False):
         yes, no, undefined = (int(counts.loc[world, value]) for value in HOLDS_VALUES)
-        header = f"World {world} (dataset {block['dataset'].iloc[0]}): {yes} yes, {no} no, {undefined} n.a."
+        header = (f"World {world} (dataset {block['dataset'].iloc[0]}): {yes} yes, {no} no, {undefined} n.a., "
+                  f"{int(block['claim'].isin(TIMED_CLAIMS).sum())} timed")  # fmt: skip
         lines += [r"\midrule", rf"\multicolumn{{5}}{{l}}{{\textbf{{{escape_latex(header)}}}}} \\"]
         previous = None
         for row in block.to_dict(orient="records"):
             if row["table"] != previous and previous is not None:
                 lines.append(r"\cmidrule(lr){1-5}")
             name = "" if row["table"] == previous else row["table"]
-            cells = [name, row["claim"], row["paper"], row["ours"], row["holds"]]
+            cells = [name, row["claim"], row["paper"], *tracked_cells(row)]
             lines.append(" & ".join(format_cell(c, "{}") for c in cells) + r" \\")
             previous = row["table"]
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table*}", ""]
