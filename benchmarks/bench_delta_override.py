@@ -48,7 +48,7 @@ def planned_jobs(output: str) -> dict[str, int]:
         return jobs
     for line in lines[lines.index("Job stats:") + 3:]:
         parts = line.split()
-        if len(parts) != 2 or not parts[1].isdigit():
+        if len(parts) != 2 or not parts[1].isdigit() or parts[0] == "total":
             break
         jobs[parts[0]] = int(parts[1])
     return jobs
