@@ -114,7 +114,8 @@ def dry_run(workdir, *config):
         "--snakefile", str(ROOT / "Snakefile"),
         "--directory", str(workdir),
         "--configfile", str(ROOT / "config" / "test.yaml"),
-        *config,
+        # config/test.yaml runs three families end to end; this target needs OverlapTransformer.
+        "--config", "run_descriptors=[scan_context_pp, overlap_transformer]", *config,
         "--", "results/library_test/descriptors/overlap_transformer/t01.npy",
     ]  # fmt: skip
     return subprocess.run(command, capture_output=True, text=True, timeout=300, env=dict(os.environ))
@@ -128,7 +129,7 @@ def test_the_training_rule_is_scheduled_only_without_weights(tmp_path):
     assert "models/overlap_transformer.pt" in trained.stdout
     released = tmp_path / "pretrained_overlap_transformer.pth.tar"
     released.write_bytes(b"a released file (not read by a dry run)")
-    given = dry_run(tmp_path, "--config", f"descriptors={{overlap_transformer: {{params: {{weights: {released}}}}}}}")
+    given = dry_run(tmp_path, f"descriptors={{overlap_transformer: {{params: {{weights: {released}}}}}}}")
     assert given.returncode == 0, given.stderr[-2000:]
     assert re.search(r"^extract_descriptors\s+1$", given.stdout, re.MULTILINE), given.stdout[-2000:]
     assert "train_descriptor" not in given.stdout

@@ -109,7 +109,7 @@ def test_retimed_runtime_leaves_every_other_tracked_table_byte_identical(finishe
     before = {path.name: path.read_bytes() for path in tables.glob("*.tex")}
     result = run_snakemake(workdir, "all", "-j1", "--forcerun", "gate_timing")
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    assert {"gate_timing", "runtime_table", "claims_table"} <= set(planned_jobs(result.stdout))
+    assert {"gate_timing", "runtime_table", "claims_table"} <= set(planned_jobs(result.stdout + result.stderr))
     after = {path.name: path.read_bytes() for path in tables.glob("*.tex")}
     assert after.keys() == before.keys()
     assert [name for name in before if name != "runtime.tex" and after[name] != before[name]] == []
