@@ -192,7 +192,7 @@ def test_shipped_file_stores_the_unused_modules_as_zeros_and_gives_the_same_desc
     assert path.stat().st_size < 80e6
     loaded = OverlapTransformerNet(64)
     load_strict(loaded, path)
-    assert float(loaded.linear.weight.abs().sum()) == 0.0
+    assert float(loaded.linear.weight.detach().abs().sum()) == 0.0
     images = torch.randint(0, 40, (2, 1, 64, 24)).float()
     with torch.inference_mode():
         torch.testing.assert_close(loaded.eval()(images), trained(images), atol=0, rtol=0)
