@@ -178,12 +178,14 @@ def test_the_gate_timing_file_keeps_each_family_and_checks_the_sequence(tmp_path
     b = a.iloc[:1].assign(gate_ms=7.0)
     path = tmp_path / "gate_timing.parquet"
     write_gate_timing({"d1": a, "d2": b}, "lib04", path)
-    pd.testing.assert_frame_equal(read_gate_timing(path, "d1", "lib04"), a)
-    pd.testing.assert_frame_equal(read_gate_timing(path, "d2", "lib04"), b.reset_index(drop=True))
+    timed = read_gate_timing(path, "lib04", ["d2", "d1"])
+    assert list(timed) == ["d2", "d1"]
+    pd.testing.assert_frame_equal(timed["d1"], a)
+    pd.testing.assert_frame_equal(timed["d2"], b.reset_index(drop=True))
     with pytest.raises(ValueError, match="timed on .*lib04.* times lib02"):
-        read_gate_timing(path, "d1", "lib02")
+        read_gate_timing(path, "lib02", ["d1"])
     with pytest.raises(ValueError, match="no timed pairs of d3"):
-        read_gate_timing(path, "d3", "lib04")
+        read_gate_timing(path, "lib04", ["d1", "d3"])
 
 
 def test_a_factor_file_of_other_settings_is_refused():

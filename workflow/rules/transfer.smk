@@ -156,7 +156,7 @@ rule transfer_outcome:
     One job per family, not per (family, evaluation): an evaluation takes a fraction of a second.
     """
     input:
-        # Evaluation order is params.evaluations in every list.
+        # Evaluation order is params.pairs in every list.
         scores=expand(
             f"{TRANSFER}/scores/{{descriptor}}/{{evaluation}}.npz", evaluation=TRANSFER_EVALUATIONS, allow_missing=True
         ),
@@ -183,7 +183,6 @@ rule transfer_outcome:
         runtime=10,
     params:
         pairs=TRANSFER_PAIRS,
-        evaluations=TRANSFER_EVALUATIONS,
         qcsa=TRANSFER_QCSA,
         retrieval=config_keys("retrieval", "top_m"),
         evaluation=TRANSFER_EVALUATION,

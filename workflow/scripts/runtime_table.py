@@ -37,11 +37,11 @@ per_family = {key: keyed(inputs[key], descriptors) for key in ("top1_proposals",
 machine = machine_description()
 log.info("timed sequence %s, %d repeats per family, one thread, %s", timed.name, runtime.repeats, machine)
 settings, timings = AdmissionSettings.from_config(qcsa, labels, gate), []
+timed_pairs = read_gate_timing(inputs.gate_timing, timed.name, descriptors)
 for d in descriptors:
     files = {name: paths[d, timed.name] for name, paths in per_sequence.items()}
     files |= {key: paths[d] for key, paths in per_family.items()}
-    timed_pairs = read_gate_timing(inputs.gate_timing, d, timed.name)
-    timings.append(time_family_files(files, timed_pairs, odometry, settings, runtime.repeats))
+    timings.append(time_family_files(files, timed_pairs[d], odometry, settings, runtime.repeats))
 rows = runtime_rows(timings)
 log.info("\n%s", rows.to_string(index=False))
 caption = runtime_caption(timed, runtime.repeats, qcsa.delta, machine)

@@ -32,7 +32,7 @@ for i, (query, database) in enumerate(params.pairs):
     )  # fmt: skip
     for policy, outcome in outcomes.items():
         counts, hard_negatives = outcome.counts, outcome.hard_negatives
-        log.info("%s: %s: acc %d, TP %d, FP %d, HN %d/%d", params.evaluations[i], policy, counts.accepted, counts.tp,
+        log.info("%s__%s: %s: acc %d, TP %d, FP %d, HN %d/%d", query, database, policy, counts.accepted, counts.tp,
                  counts.fp, hard_negatives.n_accepted, hard_negatives.n_hard_negative)  # fmt: skip
     write_outcome(outcomes, snakemake.output[i], descriptor=wildcards.descriptor, query_seq=query,
                   database_seq=database)  # fmt: skip

@@ -199,26 +199,29 @@ def write_gate_timing(tables: dict[str, pd.DataFrame], seq: str, path: str | Pat
     frame[list(GATE_TIMING_COLUMNS)].to_parquet(path, index=False)
 
 
-def read_gate_timing(path: str | Path, descriptor: str, seq: str) -> pd.DataFrame:
-    """One descriptor's rows of a gate timing file (:func:`time_registrations` columns); ValueError when the
-    file timed another sequence or lacks the descriptor or a column."""
+def read_gate_timing(path: str | Path, seq: str, descriptors: list[str]) -> dict[str, pd.DataFrame]:
+    """A gate timing file as descriptor -> its rows (:func:`time_registrations` columns), read once; ValueError
+    when the file timed another sequence, lacks a column or has no rows of one of ``descriptors``."""
     frame = pd.read_parquet(path)
     missing = sorted(set(GATE_TIMING_COLUMNS) - set(frame.columns))
     if missing:
         raise ValueError(f"{path}: not a gate timing file (missing columns {missing})")
     if len(frame) and set(frame["seq"]) != {seq}:
         raise ValueError(f"{path}: timed on {sorted(set(frame['seq']))}, the runtime table times {seq}")
-    rows = frame[frame["descriptor"] == descriptor]
-    if rows.empty:
-        raise ValueError(f"{path}: no timed pairs of {descriptor}")
-    return rows.drop(columns=["descriptor", "seq"]).reset_index(drop=True)
+    absent = [d for d in descriptors if d not in set(frame["descriptor"])]
+    if absent:
+        raise ValueError(f"{path}: no timed pairs of {', '.join(absent)}")
+    return {
+        d: frame[frame["descriptor"] == d].drop(columns=["descriptor", "seq"]).reset_index(drop=True)
+        for d in descriptors
+    }
 
 
 def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str) -> pd.DataFrame:
-    """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, sorted by (q, t);
+    """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, in their order;
     ValueError naming ``source`` if one was not timed (a table timed from other proposals)."""
     try:
-        return lookup(timed, pairs).sort_values(["q", "t"], ignore_index=True)
+        return lookup(timed, pairs)
     except KeyError as exc:
         raise ValueError(f"{source}: {exc.args[0]}: it was timed from other proposals than the factors'") from None
 
