@@ -532,3 +532,37 @@ def test_load_unreadable_or_missing_file(tmp_path):
     (tmp_path / "junk.npz").write_text("not a zip")
     with pytest.raises(LabelsFormatError, match="junk.npz: not a readable"):
         ReferenceLabels.load(tmp_path / "junk.npz")
+
+
+def _loop_pairs_all_pairs(position, quaternion, stamp, cfg):
+    """The loop-pair rules over the full N x N matrices (the implementation before the KD-tree search)."""
+    from qcsa.poses import path_length, rotation_angle_between
+
+    arc = path_length(position)
+    x, y = position[:, 0], position[:, 1]
+    close = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) < cfg.loop_max_distance_m
+    apart = np.abs(stamp[:, None] - stamp[None, :]) >= cfg.loop_min_time_gap_s
+    along = np.abs(arc[:, None] - arc[None, :]) >= cfg.loop_min_path_gap_m
+    q, t = np.nonzero(close & apart & along & np.tri(len(stamp), k=-1, dtype=bool))
+    aligned = rotation_angle_between(quaternion[q], quaternion[t]) <= np.deg2rad(cfg.loop_max_rotation_deg)
+    return np.column_stack([q[aligned], t[aligned]])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_reference_loop_pairs_match_the_all_pairs_rules(seed):
+    # A random walk on a 0.125 m lattice (many pairs exactly 0.5 m apart: the strict bound is exercised) that
+    # wanders back over itself, with random headings and stamps.
+    rng = np.random.default_rng(seed)
+    n = 1500
+    steps = rng.choice([-1, 0, 1], size=(n, 2)) * 0.125
+    position = np.column_stack([np.cumsum(steps, axis=0), rng.normal(0, 0.1, n)])
+    quaternion = yaw_to_quaternion(rng.normal(0, 0.1, n))
+    stamp = np.cumsum(rng.uniform(0.05, 0.5, n))
+    pairs = reference_loop_pairs(
+        position, quaternion, stamp,
+        max_distance_m=PAPER.loop_max_distance_m, max_rotation_deg=PAPER.loop_max_rotation_deg,
+        min_time_gap_s=PAPER.loop_min_time_gap_s, min_path_gap_m=PAPER.loop_min_path_gap_m,
+    )  # fmt: skip
+    expected = _loop_pairs_all_pairs(position, quaternion, stamp, PAPER)
+    assert len(expected) > 100
+    np.testing.assert_array_equal(pairs, expected)

@@ -1,6 +1,7 @@
 import numpy as np
 
 from qcsa.poses import (
+    planar_pairs_within,
     quaternion_to_matrix,
     quaternion_to_yaw,
     reference_relative_poses,
@@ -56,3 +57,17 @@ def test_relative_pose_error_and_se2_projection():
     np.testing.assert_allclose(
         reference_relative_poses(poses, [[0, 1], [2, 0]]), [[1, 0, 0], [-1, 0, np.pi / 2]], atol=1e-12
     )
+
+
+def test_planar_pairs_within_holds_every_pair_of_the_all_pairs_search():
+    # A 0.5 m lattice with jitter of a few nanometres: pairs at exactly the radius and a hair beyond it.
+    rng = np.random.default_rng(3)
+    xy = rng.integers(0, 30, size=(500, 2)) * 0.5 + rng.normal(0, 1e-9, size=(500, 2))
+    pairs = planar_pairs_within(xy, 1.0)
+    assert (pairs[:, 0] < pairs[:, 1]).all() and len(np.unique(pairs, axis=0)) == len(pairs)
+    distance = np.linalg.norm(xy[:, None] - xy[None, :], axis=-1)
+    i, j = np.nonzero(np.triu(distance <= 1.0, k=1))
+    found = set(map(tuple, pairs))
+    assert {(a, b) for a, b in zip(i, j)} <= found
+    assert max(distance[a, b] for a, b in found) <= 1.0 + 1e-8  # only hairs beyond the radius are extra
+    assert len(planar_pairs_within(xy[:1], 1.0)) == 0

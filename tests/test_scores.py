@@ -130,3 +130,19 @@ def test_retrieval_rows_and_pooled_summary():
         {"descriptor": "sc", "seq": "All", "revisit_queries": 8, "recall_at_1": 0.875, "wrong_far_top1": 0.125,
          "extract_ms_per_scan": 3.0, "score_matrix_s": 1.0}
     ]  # fmt: skip
+
+
+@pytest.mark.parametrize("exclusion", [0, 1, 7])
+def test_retrieval_quality_matches_the_all_pairs_definition(exclusion):
+    # Positions on a 0.25 m lattice (many distances exactly 1.0 m: the inclusive radius is exercised).
+    rng = np.random.default_rng(exclusion)
+    xy = np.cumsum(rng.choice([-1, 0, 1], size=(400, 2)) * 0.25, axis=0)
+    top1 = np.where(rng.random(400) < 0.1, -1, rng.integers(0, 400, 400))
+    distance = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+    has_revisit = (exclusion_mask(400, exclusion) & (distance <= 1.0)).any(axis=1) & (top1 >= 0)
+    queries = np.flatnonzero(has_revisit)
+    top1_distance = distance[queries, top1[queries]]
+    quality = retrieval_quality(xy, top1, exclusion, revisit_radius_m=1.0, wrong_far_m=3.0)
+    assert quality.revisit_queries == len(queries) > 50
+    assert quality.recall_at_1 == np.mean(top1_distance <= 1.0)
+    assert quality.wrong_far_top1 == np.mean(top1_distance > 3.0)

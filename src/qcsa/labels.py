@@ -46,13 +46,14 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from qcsa.config import LabelsConfig
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
-from qcsa.poses import path_length, rotation_angle_between
+from qcsa.poses import path_length, planar_pairs_within, rotation_angle_between
 
 
 class Direction(IntEnum):
@@ -94,12 +95,14 @@ def reference_loop_pairs(
     position = np.asarray(position, dtype=np.float64)
     stamp = np.asarray(stamp, dtype=np.float64)
     arc = path_length(position)
-    x, y = position[:, 0], position[:, 1]
-    close = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) < max_distance_m
-    apart = np.abs(stamp[:, None] - stamp[None, :]) >= min_time_gap_s
-    along = np.abs(arc[:, None] - arc[None, :]) >= min_path_gap_m
-    earlier = np.tri(len(stamp), k=-1, dtype=bool)
-    q, t = np.nonzero(close & apart & along & earlier)
+    t, q = planar_pairs_within(position[:, :2], max_distance_m).T  # t < q
+    close = np.hypot(position[q, 0] - position[t, 0], position[q, 1] - position[t, 1]) < max_distance_m
+    apart = np.abs(stamp[q] - stamp[t]) >= min_time_gap_s
+    along = np.abs(arc[q] - arc[t]) >= min_path_gap_m
+    keep = close & apart & along
+    q, t = q[keep], t[keep]
+    order = np.lexsort((t, q))
+    q, t = q[order], t[order]
     quaternion = np.asarray(quaternion, dtype=np.float64)
     aligned = rotation_angle_between(quaternion[q], quaternion[t]) <= np.deg2rad(max_rotation_deg)
     return np.column_stack([q[aligned], t[aligned]]).astype(np.int64)
@@ -159,10 +162,27 @@ def reference_segments(pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8)
-    grid = np.zeros(pairs.max(axis=0) + 1, dtype=bool)
-    grid[pairs[:, 0], pairs[:, 1]] = True
-    components, n_segments = ndimage.label(grid, structure=np.ones((3, 3), dtype=bool))
-    segment_id = components[pairs[:, 0], pairs[:, 1]].astype(np.int64) - 1
+    # Graph of the K pairs (O(K) memory; the clusters x clusters grid is quadratic in the sequence length): an
+    # edge to each pair found at one of the 8 neighbouring cells (or the same cell) by binary search on the
+    # raster key, which orders pairs by c_q, then c_t, and leaves a free column on both sides of c_t.
+    width = int(pairs[:, 1].max()) + 3
+    key = (pairs[:, 0] + 1) * width + pairs[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    source, target = [], []
+    for offset in (d_a * width + d_b for d_a in (-1, 0, 1) for d_b in (-1, 0, 1)):
+        position = np.minimum(np.searchsorted(sorted_key, key + offset), len(key) - 1)
+        found = np.flatnonzero(sorted_key[position] == key + offset)
+        source.append(found)
+        target.append(order[position[found]])
+    source, target = np.concatenate(source), np.concatenate(target)
+    graph = coo_matrix((np.ones(len(source), dtype=np.int8), (source, target)), shape=(len(key), len(key)))
+    n_segments, component = connected_components(graph, directed=False)
+    first_key = np.full(n_segments, np.iinfo(np.int64).max)
+    np.minimum.at(first_key, component, key)
+    raster_rank = np.empty(n_segments, dtype=np.int64)
+    raster_rank[np.argsort(first_key)] = np.arange(n_segments)
+    segment_id = raster_rank[component]
     # Sign of n * sum(ab) - sum(a) * sum(b), i.e. of the covariance, in exact integers.
     sums = [
         np.rint(np.bincount(segment_id, weights=w, minlength=n_segments)).astype(np.int64)

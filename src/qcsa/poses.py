@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Relative widening of the KD-tree radius in :func:`planar_pairs_within`, so float rounding inside the tree
+#: never drops a pair a caller's exact test keeps.
+_SEARCH_SLACK = 1e-9
+
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angle(s) wrapped to [-pi, pi)."""
@@ -62,6 +66,20 @@ def path_length(positions: np.ndarray) -> np.ndarray:
     positions = np.asarray(positions, dtype=np.float64)
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def planar_pairs_within(xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """(P, 2) int64 index pairs (i, j), i < j, of the (N, 2) positions (metres) that may lie within
+    ``radius_m`` of each other: every such pair, plus possibly a few just beyond it (the KD-tree radius is wider
+    by one part in 10^9), so a caller applies its own exact distance test. O(N log N + P) time and memory where
+    the N x N distance matrix needs O(N^2)."""
+    from scipy.spatial import cKDTree  # 0.7 s to import; most importers of this module never search
+
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(xy) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    radius = float(radius_m) * (1.0 + _SEARCH_SLACK) + _SEARCH_SLACK
+    return cKDTree(xy).query_pairs(radius, output_type="ndarray").astype(np.int64).reshape(-1, 2)
 
 
 def se2_relative(pose_a: np.ndarray, pose_b: np.ndarray) -> np.ndarray:

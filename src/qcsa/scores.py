@@ -30,6 +30,7 @@ from qcsa.descriptors.base import Descriptor
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
+from qcsa.poses import planar_pairs_within
 from qcsa.segments import anchored_paths
 
 #: Queries scored per call of ``Descriptor.distances`` (bounds memory and work only).
@@ -483,15 +484,17 @@ def retrieval_quality(
     (a look-alike place). Rates are NaN when no query has a revisit.
     """
     positions_xy = np.asarray(positions_xy, dtype=np.float64)
-    n = len(positions_xy)
-    distance = np.linalg.norm(positions_xy[:, None, :] - positions_xy[None, :, :], axis=-1)
-    has_revisit = (exclusion_mask(n, exclusion) & (distance <= revisit_radius_m)).any(axis=1)
+    top1 = np.asarray(top1)
+    t, q = planar_pairs_within(positions_xy, revisit_radius_m).T  # t < q
+    close = np.linalg.norm(positions_xy[q] - positions_xy[t], axis=-1) <= revisit_radius_m
+    has_revisit = np.full(len(positions_xy), exclusion <= 0)  # exclusion 0: t = q itself is a revisit
+    has_revisit[q[close & (t <= q - exclusion)]] = True
     has_revisit &= top1 >= 0
     count = int(has_revisit.sum())
     if count == 0:
         return RetrievalQuality(0, float("nan"), float("nan"))
     queries = np.flatnonzero(has_revisit)
-    top1_distance = distance[queries, top1[queries]]
+    top1_distance = np.linalg.norm(positions_xy[queries] - positions_xy[top1[queries]], axis=-1)
     return RetrievalQuality(
         count,
         float(np.mean(top1_distance <= revisit_radius_m)),
