@@ -13,7 +13,10 @@ and scores values:
 * scores: ``qcsa.scores.paths_score_file`` ("paths") or ``score_matrix`` + ``ScoreFile.from_matrix`` ("dense");
 * calibration: ``qcsa.calibration.calibration_sequence`` and ``calibrate_fold`` (the sequence calibrates a fold
   for itself under another name: in-sample, for timing only);
-* admission: ``qcsa.admission.qcsa.triggered_representatives`` at the default delta.
+* admission: ``qcsa.admission.qcsa.triggered_representatives`` at the default delta;
+* seqslam: ``qcsa.admission.seqslam.SeqSlamSearch`` over the score blocks at the default ``seqslam`` values (the
+  score job runs it on the blocks as they pass; here the blocks are scored again, which the vector distance
+  makes cheap), or ``seqslam_matches`` on the dense matrix.
 
 It prints wall seconds and memory per stage (peak of numpy allocations by tracemalloc during the stage, and the
 process's peak resident set, ru_maxrss, after it), the growth exponent of time vs N (least-squares slope of
@@ -41,7 +44,7 @@ import yaml
 from qcsa.descriptors.base import Descriptor
 
 ROOT = Path(__file__).resolve().parents[1]
-STAGES = ("scores", "calibration", "admission")
+STAGES = ("scores", "calibration", "admission", "seqslam")
 DIMENSION, NOISE, LAPS = 20, 0.35, 5
 
 
@@ -102,10 +105,11 @@ def child(n: int, storage: str) -> dict:
 
     torch.set_num_threads(1)
     from qcsa.admission.qcsa import SegmentSettings, triggered_representatives
+    from qcsa.admission.seqslam import SeqSlamSearch, seqslam_matches
     from qcsa.calibration import calibrate_fold, calibration_sequence
-    from qcsa.config import LabelsConfig
+    from qcsa.config import LabelsConfig, SeqSlamConfig
     from qcsa.descriptors.registry import build_descriptor
-    from qcsa.scores import ScoreFile, paths_score_file, score_matrix
+    from qcsa.scores import ScoreFile, paths_score_file, score_blocks, score_matrix
 
     config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
     retrieval, qcsa, scores_config = config["retrieval"], config["qcsa"], config["scores"]
@@ -154,6 +158,17 @@ def child(n: int, storage: str) -> dict:
     fold = stage("calibration", calibration)
     settings = SegmentSettings(directions, horizon, qcsa["representatives"])
     trigger = stage("admission", lambda: triggered_representatives(score_file, fold, qcsa["delta"], settings))
+    seqslam_config = SeqSlamConfig(**config["seqslam"])
+
+    def seqslam():
+        if storage == "dense":
+            return seqslam_matches(score_file.dense_scores, seqslam_config, score_file.dense_yaw)
+        search = SeqSlamSearch(n, seqslam_config)
+        for start, _, block_scores, block_yaw in score_blocks(family, descriptors, exclusion):
+            search.add_rows(start, block_scores, block_yaw)
+        return search.matches()
+
+    result["seqslam_matches"] = len(stage("seqslam", seqslam).q)
     result["stored_pairs"] = len(score_file.pairs.keys) if score_file.pairs is not None else n * n
     result["triggered_queries"] = int(trigger.triggered["segment_id"].nunique())
     result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10

@@ -7,7 +7,8 @@ import pytest
 
 from qcsa.admission.proposals import PROPOSAL_COLUMNS
 from qcsa.admission.seqslam import (
-    contrast_enhance,
+    SeqSlamSearch,
+    enhance_rows,
     seqslam_matches,
     seqslam_proposals,
     trajectory_costs,
@@ -44,12 +45,13 @@ def brute_force_enhance(scores: np.ndarray, window: int) -> np.ndarray:
             if len(values) >= 2:
                 flat = values.max() == values.min()
                 out[q, t] = 0.0 if flat else (scores[q, t] - values.mean()) / values.std(ddof=1)
-    return out - np.nanmin(out)
+    return out
 
 
 def brute_force_matches(scores: np.ndarray, config: SeqSlamConfig) -> dict[int, tuple[int, float, float]]:
     """Loop reference of SeqSLAM: {q: (t, score, velocity)} of every query with a finite best trajectory."""
     enhanced = brute_force_enhance(scores, config.contrast_window)
+    enhanced -= np.nanmin(enhanced)  # the global shift to a minimum of 0
     n_q, n_db = scores.shape
     d_s = config.sequence_length
     steps = [m for m in range(0, 3 * d_s) if config.v_min <= m / d_s <= config.v_max]
@@ -79,26 +81,26 @@ def brute_force_matches(scores: np.ndarray, config: SeqSlamConfig) -> dict[int, 
 
 def test_contrast_enhancement_matches_a_hand_computed_window():
     row = np.array([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
-    enhanced = contrast_enhance(row, window=4)  # +-2 columns
-    # t=0: window [1, 2, 3], mean 2, std 1 -> -1 (the minimum, shifted to 0).
+    enhanced = enhance_rows(row, window=4)  # +-2 columns
+    # t=0: window [1, 2, 3], mean 2, std 1 -> -1.
     # t=1: window [1, 2, 3, 4], mean 2.5, std sqrt(5/3) -> -0.3873; t=2: [1..5] and t=3: [2..6] -> 0;
     # t=4: [3, 4, 5, 6] -> +0.3873; t=5: [4, 5, 6] -> +1.
-    expected = np.array([-1.0, -0.5 / np.sqrt(5 / 3), 0.0, 0.0, 0.5 / np.sqrt(5 / 3), 1.0]) + 1.0
+    expected = np.array([-1.0, -0.5 / np.sqrt(5 / 3), 0.0, 0.0, 0.5 / np.sqrt(5 / 3), 1.0])
     np.testing.assert_allclose(enhanced[0], expected, atol=1e-12)
 
 
 def test_contrast_enhancement_skips_invalid_entries_and_matches_brute_force():
     row = np.array([[1.0, np.nan, 3.0, 4.0, np.nan, np.nan]])
-    enhanced = contrast_enhance(row, window=4)
+    enhanced = enhance_rows(row, window=4)
     # t=0: valid [1, 3] (mean 2, std sqrt 2); t=2: [1, 3, 4]; t=3: [3, 4]; NaN stays NaN.
     raw = np.array([-1 / np.sqrt(2), np.nan, (3 - 8 / 3) / np.std([1, 3, 4], ddof=1), 1 / np.sqrt(2)])
-    np.testing.assert_allclose(enhanced[0, :4], raw - np.nanmin(raw), atol=1e-12)
+    np.testing.assert_allclose(enhanced[0, :4], raw, atol=1e-12)
     assert np.isnan(enhanced[0, [1, 4, 5]]).all()
     scores = random_scores(40, exclusion=5, seed=3)
-    scores[20:, 2:12] = 1 / 3  # flat windows: 0 before the shift, whatever the roundoff of the running sums
-    np.testing.assert_allclose(contrast_enhance(scores, 6), brute_force_enhance(scores, 6), atol=1e-10)
+    scores[20:, 2:12] = 1 / 3  # flat windows: 0, whatever the roundoff of the running sums
+    np.testing.assert_allclose(enhance_rows(scores, 6), brute_force_enhance(scores, 6), atol=1e-10)
     with pytest.raises(ValueError, match="at least 2"):
-        contrast_enhance(scores, 1)
+        enhance_rows(scores, 1)
 
 
 def test_velocity_steps_are_the_integer_speeds_inside_the_range():
@@ -152,17 +154,19 @@ def test_recent_frames_are_never_matched():
     matches = seqslam_matches(scores, config)
     assert len(matches.q) and (matches.t <= matches.q - exclusion).all()
     # The best trajectory of every match stays inside the valid past (a NaN would make it infinite).
-    cost, _ = trajectory_costs(contrast_enhance(scores, config.contrast_window), 10, velocity_steps(10, 0.8, 1.2))
+    cost, _ = trajectory_costs(enhance_rows(scores, config.contrast_window), 10, velocity_steps(10, 0.8, 1.2))
     assert np.isinf(cost[~exclusion_mask(n, exclusion)]).all()
     assert np.isfinite(matches.cost).all()
     # Within-exclusion frames are NaN in a score file and so never proposed.
     unmasked = np.random.default_rng(0).uniform(0.5, 1.0, (n, n))
     unmasked[np.arange(30, n), np.arange(30, n) - 3] = 0.0  # look-alike recent frames
     unmasked[~exclusion_mask(n, exclusion)] = np.nan
-    score_file = ScoreFile.from_matrix("toy", "s", "s", exclusion, unmasked.astype(np.float32),
-                                       np.zeros((n, n), np.float32), m=4)  # fmt: skip
-    proposals = seqslam_proposals(score_file, config)
+    proposals = seqslam_proposals(seqslam_matches(unmasked, config), "s", exclusion, "toy/s")
     assert ((proposals["q"] - proposals["t"]) >= exclusion).all()
+    inside = seqslam_matches(unmasked, config)
+    inside = type(inside)(inside.q, inside.q - 1, inside.score, inside.cost, inside.velocity, inside.yaw)
+    with pytest.raises(ValueError, match="toy/s: a SeqSLAM match lies within the 25-frame exclusion"):
+        seqslam_proposals(inside, "s", exclusion, "toy/s")
 
 
 def test_proposals_carry_the_descriptor_yaw_and_share_the_gate_with_top1():
@@ -172,7 +176,7 @@ def test_proposals_carry_the_descriptor_yaw_and_share_the_gate_with_top1():
     scores[q, q - 40] = 0.01
     yaw = np.random.default_rng(1).uniform(-np.pi, np.pi, (n, n)).astype(np.float32)
     score_file = ScoreFile.from_matrix("toy", "s", "s", exclusion, scores, yaw, m=4)
-    proposals = seqslam_proposals(score_file, seqslam_config())
+    proposals = seqslam_proposals(seqslam_matches(scores, seqslam_config(), yaw), "s", exclusion, "toy/s")
     assert list(proposals.columns) == list(PROPOSAL_COLUMNS)
     assert (proposals["role"] == "seqslam").all() and (proposals["rank"] == 1).all()
     assert not proposals.duplicated(["q"]).any()
@@ -185,9 +189,26 @@ def test_proposals_carry_the_descriptor_yaw_and_share_the_gate_with_top1():
     assert len(pairs) == len(union)
 
 
-def test_proposals_refuse_cross_sequence_files():
-    scores = random_scores(30, 5, seed=0).astype(np.float32)
-    good = ScoreFile.from_matrix("toy", "s", "s", 5, scores, np.zeros_like(scores), m=2)
-    cross = ScoreFile("toy", "s", "r", -1, good.scores, good.yaw, good.topm_idx, good.topm_score, good.topm_yaw)
-    with pytest.raises(ValueError, match="within-sequence"):
-        seqslam_proposals(cross, seqslam_config())
+@pytest.mark.parametrize("block", [1, 3, 17, 500])
+def test_blocks_of_any_size_give_the_matches_of_one_pass(block):
+    n, exclusion = 120, 25
+    scores = random_scores(n, exclusion, seed=4)
+    q = np.arange(60, n)
+    scores[q, q - 50] = 0.02
+    yaw = np.random.default_rng(3).uniform(-np.pi, np.pi, (n, n))
+    whole = seqslam_matches(scores, seqslam_config(), yaw, block=n)
+    blocked = seqslam_matches(scores, seqslam_config(), yaw, block=block)
+    for field in ("q", "t", "velocity", "yaw"):
+        np.testing.assert_array_equal(getattr(blocked, field), getattr(whole, field))
+    np.testing.assert_allclose(blocked.score, whole.score, rtol=1e-12)
+    # Every query whose window's first row q - 9 has two valid past pairs (its contrast window): q >= 35.
+    np.testing.assert_array_equal(whole.q, np.arange(9 + exclusion + 1, n))
+    # Rows left out (as score_blocks skips blocks with no valid pair) are invalid rows; only their prefix is.
+    search = SeqSlamSearch(n, seqslam_config())
+    search.add_rows(25, scores[25:70, :45], yaw[25:70, :45])  # rows 0-24 have no valid past
+    search.add_rows(70, scores[70:], yaw[70:])
+    skipped = search.matches()
+    np.testing.assert_array_equal(skipped.q, whole.q)
+    np.testing.assert_array_equal(skipped.t, whole.t)
+    with pytest.raises(ValueError, match="in order"):
+        search.add_rows(60, scores[60:61])

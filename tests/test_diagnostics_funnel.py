@@ -7,7 +7,7 @@ import pytest
 from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, SequenceInputs
 from qcsa.admission.qcsa import SegmentSettings, qcsa_factors, triggered_representatives
 from qcsa.admission.same_budget import seqslam_factors
-from qcsa.admission.seqslam import seqslam_proposals
+from qcsa.admission.seqslam import seqslam_matches, seqslam_proposals
 from qcsa.admission.top1 import top1_factors, top1_proposals
 from qcsa.calibration import FoldCalibration, LlrMap
 from qcsa.config import GateConfig, SeqSlamConfig
@@ -201,8 +201,9 @@ def test_descriptor_funnels_reproduce_the_factor_jobs():
                         suppression_frames=10, gate_config=gate, cluster_size_m=0.25)  # fmt: skip
     proposals = {
         "top1": top1_proposals(inputs.score_file),
-        "seqslam": seqslam_proposals(inputs.score_file, SeqSlamConfig(sequence_length=5, contrast_window=5, v_min=0.8,
-                                                                       v_max=1.25, uniqueness_window=5)),
+        "seqslam": seqslam_proposals(seqslam_matches(inputs.score_file.scores, SeqSlamConfig(
+            sequence_length=5, contrast_window=5, v_min=0.8, v_max=1.25, uniqueness_window=5),
+            inputs.score_file.yaw), inputs.score_file.query_seq, inputs.score_file.exclusion, "toy"),
     }  # fmt: skip
     factor_sets = {
         "qcsa": qcsa,

@@ -6,7 +6,7 @@ import pytest
 
 from qcsa.admission.llr_tests import LLR_STAGES, stage_admissions
 from qcsa.admission.qcsa import SegmentSettings, triggered_representatives
-from qcsa.admission.seqslam import seqslam_proposals
+from qcsa.admission.seqslam import SeqSlamSearch, seqslam_matches
 from qcsa.calibration import calibrate_fold, calibration_sequence
 from qcsa.config import ConfigError, LabelsConfig, LlrTestConfig, SeqSlamConfig, validate_config
 from qcsa.descriptors.scan_context_pp import ScanContextPP
@@ -209,15 +209,35 @@ def test_save_load_round_trip_of_both_storages(tmp_path):
         ScoreFile.load(tmp_path / "unsorted.npz")
 
 
-def test_seqslam_and_the_loop_figure_refuse_a_paths_file_and_say_what_to_set():
-    _, paths = both_storages("a", seed=1, null_pairs=50)
+def test_seqslam_on_the_scored_blocks_of_a_paths_file_equals_seqslam_on_the_dense_matrix():
+    family, contexts = small_scan_context(), route_contexts(seed=1)
     config = SeqSlamConfig(sequence_length=5, contrast_window=5, v_min=0.8, v_max=1.25, uniqueness_window=4)
-    with pytest.raises(ScoreStorageError, match=r"sc/a: SeqSLAM .* needs the whole score matrix.*scores\.storage: "
-                       r"dense.*dense_max_keyframes >= 180"):  # fmt: skip
-        seqslam_proposals(paths, config)
-    with pytest.raises(ScoreStorageError, match="score-distribution figure"):
-        score_samples(paths, route_labels(), 1)
-    with pytest.raises(ScoreStorageError, match="reading the score matrix"):
+    dense, _ = both_storages("a", seed=1)
+    search = SeqSlamSearch(len(contexts), config)
+    paths_score_file(
+        "sc", "a", family, contexts, EXCLUSION, m=TOP_M, directions=DIRECTIONS, h_max=H_MAX, null_pairs=50,
+        rng=np.random.default_rng(0), query_block=BLOCK, on_block=search.add_rows,
+    )  # fmt: skip
+    streamed = search.matches()
+    whole = seqslam_matches(dense.dense_scores, config, dense.dense_yaw)
+    assert len(whole.q) > 100
+    for field in ("q", "t", "velocity", "yaw"):
+        np.testing.assert_array_equal(getattr(streamed, field), getattr(whole, field))
+    np.testing.assert_allclose(streamed.score, whole.score, rtol=1e-12)
+    # The revisits of the route are found: most matches of the second lap lie at the first lap's place.
+    second_lap = (streamed.q >= PLACES + 10) & (streamed.q < 2 * PLACES)
+    assert np.mean(streamed.t[second_lap] == streamed.q[second_lap] - PLACES) > 0.5
+
+
+def test_the_loop_figure_leaves_out_the_loop_pairs_of_a_paths_file_and_matrix_reads_say_what_to_set():
+    dense, paths = both_storages("a", seed=1, null_pairs=50)
+    labels = route_labels()
+    from_dense, from_paths = score_samples(dense, labels, 1), score_samples(paths, labels, 1)
+    assert set(from_paths) == {"positive", "hard_negative"} and len(from_dense["reference_loops"]) > 50
+    for key in from_paths:
+        np.testing.assert_array_equal(from_paths[key], from_dense[key])
+    with pytest.raises(ScoreStorageError, match=r"sc/a: reading the score matrix needs the whole score matrix.*"
+                       r"scores\.storage: dense.*dense_max_keyframes >= 180"):  # fmt: skip
         _ = paths.scores
 
 

@@ -14,13 +14,15 @@ path up to ``h_max`` pairs in the stored directions (:mod:`qcsa.segments`) and a
 uniform sample of valid pairs for the generic null of LLR Stage 1, as sorted
 flat keys ``q * Nd + t`` with their scores and yaw. Readers use one interface
 for both: :meth:`ScoreFile.values`, :meth:`ScoreFile.yaws` and
-:meth:`ScoreFile.null_pairs`; a stage that needs the whole matrix (SeqSLAM)
-calls :meth:`ScoreFile.dense_matrices`, which names what to set for a "paths"
-file. Cross-sequence files are always dense.
+:meth:`ScoreFile.null_pairs`; a reader that needs the whole matrix calls
+:meth:`ScoreFile.dense_matrices`, which names what to set for a "paths" file
+(SeqSLAM, which reads every pair, runs inside the score job instead,
+:mod:`qcsa.admission.seqslam`). Cross-sequence files are always dense.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -419,6 +421,7 @@ def paths_score_file(
     null_pairs: int,
     rng: np.random.Generator,
     query_block: int = QUERY_BLOCK,
+    on_block: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
 ) -> ScoreFile:
     """The "paths" score file of descriptor ``name`` on sequence ``seq``, never holding the N x N matrix.
 
@@ -426,7 +429,8 @@ def paths_score_file(
     lower index, as :func:`top_m`), then the block's rows of every candidate path
     of the anchors scored so far (paths reach h_max - 1 rows past their anchor)
     and of the null sample (:func:`null_sample_keys`) are kept and the block is
-    dropped. Memory: one block (query_block x N) plus the kept pairs.
+    dropped. Memory: one block (query_block x N) plus the kept pairs. ``on_block(start, scores, yaw)`` sees
+    every scored block before it is dropped (SeqSLAM's search, :mod:`qcsa.admission.seqslam`).
     """
     n = len(descriptors)
     null_keys = null_sample_keys(n, exclusion, null_pairs, rng)
@@ -435,6 +439,8 @@ def paths_score_file(
     topm_yaw = np.full((n, m), np.nan, dtype=np.float32)
     kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     for start, stop, scores, yaw in score_blocks(descriptor, descriptors, exclusion, query_block):
+        if on_block is not None:
+            on_block(start, scores, yaw)
         padded = np.pad(scores, ((0, 0), (0, max(m - scores.shape[1], 0))), constant_values=np.nan)
         idx, best = top_m(padded, m)
         topm_idx[start:stop], topm_score[start:stop] = idx, best

@@ -132,9 +132,9 @@ rule qcsa_factors:
 
 
 rule seqslam_proposals:
-    """SeqSLAM: per query of every evaluation sequence, its best sequence match on the score matrix."""
+    """SeqSLAM: per query of every evaluation sequence, its best sequence match (found by score_matrix)."""
     input:
-        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+        matches=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.seqslam.parquet", seq=SEQUENCES, allow_missing=True),
     output:
         f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
     log:
@@ -142,12 +142,8 @@ rule seqslam_proposals:
     conda:
         "../envs/qcsa.yaml"
     threads: 1
-    resources:
-        mem_mb=score_files_mem_mb,
-        runtime=10,
     params:
         sequences=SEQUENCES,
-        seqslam=config["seqslam"],
         code=code("seqslam_proposals.py"),
     script:
         "../scripts/seqslam_proposals.py"

@@ -284,6 +284,7 @@ GATE_SETTINGS = {key: value for key, value in config["gate"].items() if key != "
 # least 1000 MB and 10 minutes; jobs that hold N x N score matrices add the terms below.
 MATRIX_BYTES_PER_PAIR = 40  # a score and a yaw matrix (float32) and their float64 working copies, per (q, t)
 BLOCK_MEMORY_PER_DESCRIPTOR_BYTE = 40  # block-wise distances of a score-matrix job, per byte of its descriptors
+SEQSLAM_BYTES_PER_BLOCK_PAIR = 120  # SeqSLAM's float64 working rows of one query block (qcsa.admission.seqslam)
 
 
 def keyframe_count(path):
@@ -314,17 +315,19 @@ def stored_score_pairs(n):
 
 
 def score_matrix_mem_mb(wildcards, input):
-    """mem_mb of a (cross) score-matrix job: 1000 MB, the block distances over its descriptor stacks and
+    """mem_mb of a (cross) score-matrix job: 1000 MB, the block distances over its descriptor stacks,
     MATRIX_BYTES_PER_PAIR per (query, database) pair it holds (a "paths" file: its stored pairs and one block of
-    QUERY_BLOCK queries)."""
+    QUERY_BLOCK queries) and, within a sequence, SeqSLAM's rows of one block."""
     stacks = [input.queries, input.get("database", input.queries)]
     n = keyframe_count(stacks[0])
     if "database" in input.keys():
-        pairs = n * keyframe_count(stacks[1])
+        pairs, seqslam_bytes = n * keyframe_count(stacks[1]), 0
     else:
         pairs = stored_score_pairs(n) + (QUERY_BLOCK * n if score_storage(n) == "paths" else 0)
+        seqslam_bytes = SEQSLAM_BYTES_PER_BLOCK_PAIR * QUERY_BLOCK * n
     descriptor_bytes = sum(os.path.getsize(path) for path in set(stacks))
-    return 1000 + ceil((BLOCK_MEMORY_PER_DESCRIPTOR_BYTE * descriptor_bytes + MATRIX_BYTES_PER_PAIR * pairs) / 1e6)
+    block_bytes = BLOCK_MEMORY_PER_DESCRIPTOR_BYTE * descriptor_bytes + seqslam_bytes
+    return 1000 + ceil((block_bytes + MATRIX_BYTES_PER_PAIR * pairs) / 1e6)
 
 
 def score_paths():

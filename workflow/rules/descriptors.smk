@@ -70,11 +70,13 @@ rule extract_descriptors:
 
 rule score_matrix:
     """Within-sequence scores (valid for t <= q - exclusion) with top-M candidates and yaw: the dense matrices,
-    or with scores.storage "paths" only the top-M, candidate-path and null-sample pairs."""
+    or with scores.storage "paths" only the top-M, candidate-path and null-sample pairs; and SeqSLAM's match per
+    query on the same scores (its search reads every pair, so it runs here for either storage)."""
     input:
         queries=f"{RESULTS}/descriptors/{{descriptor}}/{{seq}}.npy",
     output:
         scores=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz",
+        seqslam=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.seqslam.parquet",
         timing=f"{RESULTS}/scores/{{descriptor}}/{{seq}}.timing.json",
     log:
         f"{LOGS}/score_matrix/{{descriptor}}/{{seq}}.log",
@@ -91,6 +93,7 @@ rule score_matrix:
         retrieval=config["retrieval"],
         scores=config["scores"],
         paths=score_paths(),
+        seqslam=config["seqslam"],
         code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
     script:
         "../scripts/score_matrix.py"

@@ -23,6 +23,13 @@ online loop closure:
    when no trajectory ends outside that window or both costs are 0). The loop
    candidate is (q, t*): the pair at the query end of the best trajectory.
 
+The search runs over the rows of the score matrix in query order, block by
+block (:class:`SeqSlamSearch`: one block and the ``d_s - 1`` rows before it in
+memory), inside the score job for either score storage (the "paths" storage
+never holds the matrix); the global shift of step 1 moves every trajectory
+cost by ``d_s`` times the least enhanced score, so it is applied to the costs
+once the last block is in.
+
 Each matched query becomes one proposal for the shared gate (role
 ``seqslam``, ``score`` = the SeqSLAM score, ``yaw`` = the descriptor's yaw
 estimate of the pair, so a pair Top1 also proposed is registered once).
@@ -38,19 +45,20 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from qcsa.admission.proposals import validate_proposals
 from qcsa.config import SeqSlamConfig
-from qcsa.scores import ScoreFile
+from qcsa.scores import QUERY_BLOCK
 
 ROLE = "seqslam"
 
 
-def contrast_enhance(scores: np.ndarray, window: int) -> np.ndarray:
-    """(Nq, Nd) float64 locally contrast-enhanced scores, shifted to a minimum of 0; NaN stays NaN.
+def enhance_rows(scores: np.ndarray, window: int) -> np.ndarray:
+    """(Nq, Nd) float64 locally contrast-enhanced scores before SeqSLAM's global shift; NaN stays NaN.
 
     Each valid entry is standardised by the mean and sample std of the valid
     entries of its row within ``window // 2`` columns either side (itself
     included). An entry whose window holds fewer than two valid values becomes
     NaN; one whose window is flat (all valid values equal) becomes 0, its
-    distance from the local mean.
+    distance from the local mean. Rows are independent, so a matrix can be
+    enhanced block by block.
     """
     scores = np.asarray(scores, dtype=np.float64)
     if scores.ndim != 2:
@@ -81,11 +89,7 @@ def contrast_enhance(scores: np.ndarray, window: int) -> np.ndarray:
         mean = total / count
         variance = (squares - total * mean) / (count - 1)
         enhanced = np.where(flat, 0.0, (centred - mean) / np.sqrt(np.maximum(variance, 0.0)))
-    usable = valid & (count >= 2)
-    enhanced = np.where(usable, enhanced, np.nan)
-    if usable.any():
-        enhanced -= np.nanmin(enhanced)
-    return enhanced
+    return np.where(valid & (count >= 2), enhanced, np.nan)
 
 
 def velocity_steps(sequence_length: int, v_min: float, v_max: float) -> list[int]:
@@ -134,54 +138,102 @@ class SeqSlamMatches:
     score: np.ndarray  # (K,) SeqSLAM score cost / cost2 in [0, 1], lower is better
     cost: np.ndarray  # (K,) trajectory cost of the match (enhanced-score units)
     velocity: np.ndarray  # (K,) velocity of the best trajectory, database keyframes per query keyframe
+    yaw: np.ndarray  # (K,) the descriptor's yaw estimate of (q, t), radians (NaN without one)
 
 
-def seqslam_matches(scores: np.ndarray, config: SeqSlamConfig) -> SeqSlamMatches:
-    """SeqSLAM's best match per query of an (Nq, Nd) score matrix (lower is better, NaN = invalid)."""
-    steps = velocity_steps(config.sequence_length, config.v_min, config.v_max)
-    enhanced = contrast_enhance(scores, config.contrast_window)
-    cost, step = trajectory_costs(enhanced, config.sequence_length, steps)
-    t_best = np.argmin(cost, axis=1)
-    best = cost[np.arange(len(cost)), t_best]
-    q = np.flatnonzero(np.isfinite(best))
-    t_best, best = t_best[q], best[q]
-    far = np.abs(np.arange(cost.shape[1])[None, :] - t_best[:, None]) > config.uniqueness_window // 2
-    second = np.where(far, cost[q], np.inf).min(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(np.isfinite(second) & (second > 0), best / second, 1.0)
-    return SeqSlamMatches(
-        q=q.astype(np.int64),
-        t=t_best.astype(np.int64),
-        score=ratio,
-        cost=best,
-        velocity=step[q, t_best] / config.sequence_length,
-    )
+class SeqSlamSearch:
+    """SeqSLAM over the rows of an (Nq, ``n_database``) score matrix fed in query order, block by block.
 
+    Memory: one block and the ``sequence_length - 1`` enhanced rows before it,
+    never the matrix. A block's matches are final once it is added except for
+    the global shift of step 1, which moves every trajectory cost by the same
+    ``sequence_length`` x (least enhanced score): :meth:`matches` applies it
+    when the last block is in. (Costs are summed before the shift, not after:
+    the same numbers up to float rounding.)
+    """
 
-def seqslam_proposals(score_file: ScoreFile, config: SeqSlamConfig) -> pd.DataFrame:
-    """The proposal table of one within-sequence score file: SeqSLAM's best match per query."""
-    if score_file.is_cross_sequence:
-        raise ValueError(
-            f"{score_file.descriptor}: SeqSLAM proposals need a within-sequence score file, "
-            f"got {score_file.query_seq} against {score_file.database_seq}"
+    def __init__(self, n_database: int, config: SeqSlamConfig):
+        self.config = config
+        self.n_database = n_database
+        self.steps = velocity_steps(config.sequence_length, config.v_min, config.v_max)
+        self._previous = np.zeros((0, n_database))  # enhanced rows before the next block
+        self._next_row = 0
+        self._least = np.inf
+        self._found: list[tuple[np.ndarray, ...]] = []
+
+    def add_rows(self, start: int, scores: np.ndarray, yaw: np.ndarray | None = None) -> None:
+        """Add score rows ``start`` .. ``start + len(scores) - 1`` (their first P <= n_database columns; the
+        rest are invalid) and their yaw estimates (same shape, or None: no estimate). Rows between the previous
+        block and ``start`` are taken as wholly invalid."""
+        if start < self._next_row:
+            raise ValueError(f"SeqSLAM rows must come in order: row {start} after row {self._next_row - 1}")
+        if start > self._next_row:  # rows skipped as wholly invalid (no valid past): invalid in the windows too
+            skipped = np.full((start - self._next_row, self.n_database), np.nan)
+            self._previous = np.concatenate([self._previous, skipped])[-(self.config.sequence_length - 1) :]
+        rows, columns = scores.shape
+        if columns > self.n_database:
+            raise ValueError(f"{columns} score columns for a database of {self.n_database} keyframes")
+        padded = np.full((rows, self.n_database), np.nan)
+        padded[:, :columns] = scores
+        enhanced = enhance_rows(padded, self.config.contrast_window)
+        if np.isfinite(enhanced).any():
+            self._least = min(self._least, float(np.nanmin(enhanced)))
+        window = np.concatenate([self._previous, enhanced])  # rows start - len(previous) .. start + rows - 1
+        cost, step = trajectory_costs(window, self.config.sequence_length, self.steps)
+        cost, step = cost[-rows:], step[-rows:]
+        t_best = np.argmin(cost, axis=1)
+        best = cost[np.arange(rows), t_best]
+        found = np.flatnonzero(np.isfinite(best))
+        t_best, best = t_best[found], best[found]
+        far = np.abs(np.arange(self.n_database)[None, :] - t_best[:, None]) > self.config.uniqueness_window // 2
+        second = np.where(far, cost[found], np.inf).min(axis=1)
+        in_block = t_best < columns
+        match_yaw = np.full(len(found), np.nan)
+        if yaw is not None:
+            match_yaw[in_block] = yaw[found[in_block], t_best[in_block]]
+        velocity = step[found, t_best] / self.config.sequence_length
+        self._found.append((start + found, t_best, best, second, velocity, match_yaw))
+        self._previous = window[-(self.config.sequence_length - 1) :]  # d_s >= 2: the last d_s - 1 rows
+        self._next_row = start + rows
+
+    def matches(self) -> SeqSlamMatches:
+        """Every match so far, with the shifted costs and their scores cost / cost2 (1 when no cost2 or both 0)."""
+        parts = [np.concatenate(column) for column in zip(*self._found)] if self._found else [np.zeros(0)] * 6
+        q, t, raw_best, raw_second, velocity, yaw = parts
+        shift = self.config.sequence_length * self._least if np.isfinite(self._least) else 0.0
+        best, second = raw_best - shift, raw_second - shift
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(np.isfinite(second) & (second > 0), best / second, 1.0)
+        return SeqSlamMatches(
+            q=q.astype(np.int64), t=t.astype(np.int64), score=ratio, cost=best, velocity=velocity, yaw=yaw
         )
-    scores, yaw = score_file.dense_matrices("SeqSLAM (its contrast normalisation and trajectory search)")
-    matches = seqslam_matches(scores, config)
-    if (matches.t > matches.q - score_file.exclusion).any():
-        raise ValueError(
-            f"{score_file.descriptor}/{score_file.query_seq}: a SeqSLAM match lies within the "
-            f"{score_file.exclusion}-frame exclusion"
-        )
+
+
+def seqslam_matches(
+    scores: np.ndarray, config: SeqSlamConfig, yaw: np.ndarray | None = None, block: int = QUERY_BLOCK
+) -> SeqSlamMatches:
+    """SeqSLAM's best match per query of an (Nq, Nd) score matrix (lower is better, NaN = invalid) and its yaw
+    (same shape, or None), through :class:`SeqSlamSearch` ``block`` rows at a time."""
+    search = SeqSlamSearch(scores.shape[1], config)
+    for start in range(0, len(scores), block):
+        search.add_rows(start, scores[start : start + block], None if yaw is None else yaw[start : start + block])
+    return search.matches()
+
+
+def seqslam_proposals(matches: SeqSlamMatches, seq: str, exclusion: int, source: str) -> pd.DataFrame:
+    """The proposal table of one sequence's SeqSLAM matches (``source`` names them in messages)."""
+    if (matches.t > matches.q - exclusion).any():
+        raise ValueError(f"{source}: a SeqSLAM match lies within the {exclusion}-frame exclusion")
     table = pd.DataFrame(
         {
-            "seq": score_file.query_seq,
+            "seq": seq,
             "q": matches.q,
             "t": matches.t,
             "rank": np.int64(1),
             "score": matches.score,
-            "yaw": yaw[matches.q, matches.t].astype(np.float64),
+            "yaw": matches.yaw.astype(np.float64),
             "segment_id": np.int64(-1),
             "role": ROLE,
         }
     )
-    return validate_proposals(table, f"seqslam proposals of {score_file.descriptor}/{score_file.query_seq}")
+    return validate_proposals(table, f"seqslam proposals of {source}")

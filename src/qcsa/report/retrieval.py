@@ -104,20 +104,24 @@ def score_samples(score_file: ScoreFile, labels: ReferenceLabels, min_cluster_ga
     ``positive`` and ``hard_negative``: top-M scores whose motion-cluster pair
     is reference-positive, or reference-negative with |c_q - c_t| >
     ``min_cluster_gap`` (:func:`qcsa.labels.likelihood_sample_masks`);
-    ``reference_loops``: the full-matrix score of every keyframe-level reference
-    loop pair in the valid past, so a "paths" score file raises :class:`qcsa.scores.ScoreStorageError`.
+    ``reference_loops``: the score of every keyframe-level reference loop pair
+    in the valid past, from a dense file only (a "paths" file keeps few of
+    them; the key is then absent and the figure says so).
     """
     positive, hard_negative = likelihood_samples(score_file, labels, min_cluster_gap)
+    if score_file.storage != "dense":
+        return {"positive": positive, "hard_negative": hard_negative}
     q, t = labels.loop_pairs.T
-    scores, _ = score_file.dense_matrices("the score-distribution figure (the score of every reference loop pair)")
-    loops = scores[q, t]
+    loops = score_file.values(q, t)
     return {"positive": positive, "hard_negative": hard_negative, "reference_loops": loops[np.isfinite(loops)]}
 
 
 def plot_score_distributions(descriptor: str, samples: list[dict[str, np.ndarray]], path: str | Path) -> None:
     """Histogram (density) of top-M reference-positive vs hard-negative scores and of all reference loop pairs,
-    pooled over the sequences' ``samples`` (from :func:`score_samples`)."""
-    keys = ("positive", "hard_negative", "reference_loops")
+    pooled over the sequences' ``samples`` (from :func:`score_samples`); the reference loop pairs only when
+    every sample has them (dense score files)."""
+    with_loops = all("reference_loops" in s for s in samples)
+    keys = ("positive", "hard_negative", "reference_loops") if with_loops else ("positive", "hard_negative")
     pooled = {key: np.concatenate([s[key] for s in samples]) for key in keys}
     values = np.concatenate(list(pooled.values()))
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
@@ -129,7 +133,7 @@ def plot_score_distributions(descriptor: str, samples: list[dict[str, np.ndarray
             "reference_loops": ("all reference loop pairs", "k", "step", 1.0),
         }
         for key, (label, colour, kind, alpha) in styles.items():
-            if len(pooled[key]):
+            if len(pooled.get(key, ())):
                 ax.hist(
                     pooled[key],
                     bins=bins,
@@ -139,7 +143,8 @@ def plot_score_distributions(descriptor: str, samples: list[dict[str, np.ndarray
                     alpha=alpha,
                     label=f"{label} (n={len(pooled[key])})",
                 )
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, title=None if with_loops else "reference loop pairs not kept (scores.storage: paths)",
+                  title_fontsize=7)  # fmt: skip
     ax.set_xlabel("score (lower = stronger agreement)")
     ax.set_ylabel("density")
     ax.set_title(f"{descriptor}: score distributions over {len(samples)} sequence(s)", fontsize=9)
