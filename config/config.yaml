@@ -444,10 +444,12 @@ descriptors:
         learning_rate: 1.0e-5
         # Adam weight decay (released 0).
         weight_decay: 0.0
-        # Positives: reference positions within this distance, metres (indoor, = aliasing.revisit_radius_m; released: scan overlap >= 0.3).
-        positive_m: 1.0
-        # Negatives: reference positions farther than this, metres (indoor; = aliasing.wrong_far_m).
-        negative_m: 5.0
+        # Positives: reference positions within this distance, metres (released: scan overlap >= 0.3, a broad
+        # criterion). Chosen on the held-out routes (weights_training.validation): 3 m / 10 m raised recall@1
+        # 0.809 -> 0.862 in 100 steps, 1 m / 5 m lowered it to 0.738 in 150 (weights/README.md).
+        positive_m: 3.0
+        # Negatives: reference positions farther than this, metres (released: scan overlap below 0.3).
+        negative_m: 10.0
         # Positives per query (released 6).
         positives: 6
         # Negatives per query (released 6).

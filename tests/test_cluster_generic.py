@@ -12,7 +12,9 @@ pytestmark = pytest.mark.workflow
 def test_a_small_target_runs_through_the_cluster_generic_executor(tmp_path):
     spool = tmp_path / ".snakemake" / "fake-scheduler"  # submit.sh's default job folder, in the working directory
     target = "results/library_test/labels/t01.npz"
-    result = run_snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "cluster-generic"), target, timeout=900)
+    # One status round a second (the profile keeps Snakemake's 10 s, kind to a real scheduler).
+    result = run_snakemake(tmp_path, "--profile", str(ROOT / "profiles" / "cluster-generic"),
+                           "--seconds-between-status-checks", "1", target, timeout=900)  # fmt: skip
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-4000:]
     # Two jobs (simulate_sequence, reference_labels), each submitted: a process id, its log and exit status 0.
