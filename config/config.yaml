@@ -272,7 +272,8 @@ retrieval:
 scores:
   # dense: the N x N score and yaw matrices; paths: only the pairs later stages read (top-M, every candidate-path
   # pair up to the largest horizon of qcsa and sweeps, the null sample below); auto: dense up to
-  # dense_max_keyframes keyframes, paths above. SeqSLAM and the score-distribution figure need dense files.
+  # dense_max_keyframes keyframes, paths above. Both give the same tables; SeqSLAM runs in the score job for
+  # either, and the score-distribution figure draws its curve of every reference loop pair from dense files only.
   storage: auto
   # Largest sequence (keyframes) that auto stores densely (a dense pair of matrices is 8 N^2 bytes).
   dense_max_keyframes: 4000

@@ -187,10 +187,8 @@ class SeqSlamSearch:
         t_best, best = t_best[found], best[found]
         far = np.abs(np.arange(self.n_database)[None, :] - t_best[:, None]) > self.config.uniqueness_window // 2
         second = np.where(far, cost[found], np.inf).min(axis=1)
-        in_block = t_best < columns
-        match_yaw = np.full(len(found), np.nan)
-        if yaw is not None:
-            match_yaw[in_block] = yaw[found[in_block], t_best[in_block]]
+        # A finite trajectory ends on a valid entry, so t_best < columns.
+        match_yaw = np.full(len(found), np.nan) if yaw is None else np.asarray(yaw, np.float64)[found, t_best]
         velocity = step[found, t_best] / self.config.sequence_length
         self._found.append((start + found, t_best, best, second, velocity, match_yaw))
         self._previous = window[-(self.config.sequence_length - 1) :]  # d_s >= 2: the last d_s - 1 rows
