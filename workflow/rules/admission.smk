@@ -240,4 +240,5 @@ rule llr_stage:
 
 
 localrules:
+    seqslam_proposals,
     sparse_top1_factors,

@@ -284,7 +284,7 @@ GATE_SETTINGS = {key: value for key, value in config["gate"].items() if key != "
 # least 1000 MB and 10 minutes; jobs that hold N x N score matrices add the terms below.
 MATRIX_BYTES_PER_PAIR = 40  # a score and a yaw matrix (float32) and their float64 working copies, per (q, t)
 BLOCK_MEMORY_PER_DESCRIPTOR_BYTE = 40  # block-wise distances of a score-matrix job, per byte of its descriptors
-SEQSLAM_BYTES_PER_BLOCK_PAIR = 120  # SeqSLAM's float64 working rows of one query block (qcsa.admission.seqslam)
+SEQSLAM_BYTES_PER_BLOCK_PAIR = 130  # SeqSLAM's working rows of one query block (126 B measured, bench_score_scale.py)
 
 
 def keyframe_count(path):
