@@ -46,17 +46,24 @@ def exclusion_mask(n: int, exclusion: int) -> np.ndarray:
 
 
 def score_matrix(
-    descriptor: Descriptor, descriptors: np.ndarray, exclusion: int, query_block: int = QUERY_BLOCK
+    descriptor: Descriptor,
+    descriptors: np.ndarray,
+    exclusion: int,
+    query_block: int = QUERY_BLOCK,
+    on_block: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Within-sequence (N, N) float32 scores and yaw estimates, NaN outside the valid past.
 
     Queries are scored in blocks of ``query_block`` (:func:`score_blocks`), so
-    about half the pairs are never computed.
+    about half the pairs are never computed; ``on_block(start, scores, yaw)``
+    sees every block, as in :func:`paths_score_file`.
     """
     n = len(descriptors)
     scores = np.full((n, n), np.nan, dtype=np.float32)
     yaw = np.full((n, n), np.nan, dtype=np.float32)
     for start, stop, block_scores, block_yaw in score_blocks(descriptor, descriptors, exclusion, query_block):
+        if on_block is not None:
+            on_block(start, block_scores, block_yaw)
         scores[start:stop, : block_scores.shape[1]] = block_scores
         yaw[start:stop, : block_yaw.shape[1]] = block_yaw
     return scores, yaw

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from qcsa.admission.proposals import write_proposals
-from qcsa.admission.seqslam import SeqSlamSearch, seqslam_matches, seqslam_proposals
+from qcsa.admission.seqslam import SeqSlamSearch, seqslam_proposals
 from qcsa.config import ScoresConfig, SeqSlamConfig
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.scores import ScoreFile, cross_score_matrix, paths_score_file, resolve_storage, score_matrix
@@ -24,47 +24,36 @@ descriptor = build_descriptor(params.entry["kind"], params.entry["params"])
 m = params.retrieval["top_m"]
 queries = np.load(snakemake.input.queries)
 start = time.perf_counter()
-seqslam_seconds = 0.0
 if "database" in snakemake.input.keys():
     query_seq, database_seq, exclusion, storage = wildcards.query_seq, wildcards.database_seq, -1, "dense"
     scores, yaw = cross_score_matrix(descriptor, queries, np.load(snakemake.input.database))
+    search = None
 else:
     query_seq = database_seq = wildcards.seq
     exclusion = params.retrieval["exclusion_frames"]
     settings = ScoresConfig.model_validate(params.scores)
     seqslam = SeqSlamConfig.model_validate(params.seqslam)
     storage = resolve_storage(settings.storage, len(queries), settings.dense_max_keyframes)
+    search = SeqSlamSearch(len(queries), seqslam)  # fed every scored block, in either storage
     if storage == "paths":
-        search = SeqSlamSearch(len(queries), seqslam)
-
-        def seqslam_block(block_start, block_scores, block_yaw):
-            global seqslam_seconds
-            tic = time.perf_counter()
-            search.add_rows(block_start, block_scores, block_yaw)
-            seqslam_seconds += time.perf_counter() - tic
-
         result = paths_score_file(
             wildcards.descriptor, query_seq, descriptor, queries, exclusion, m=m,
             directions=params.paths["directions"], h_max=params.paths["h_max"], null_pairs=settings.null_pairs,
-            rng=np.random.default_rng(settings.seed), on_block=seqslam_block,
+            rng=np.random.default_rng(settings.seed), on_block=search.add_rows,
         )  # fmt: skip
-        matches = search.matches()
     else:
-        scores, yaw = score_matrix(descriptor, queries, exclusion)
-seconds = time.perf_counter() - start - seqslam_seconds
+        scores, yaw = score_matrix(descriptor, queries, exclusion, on_block=search.add_rows)
+seconds = time.perf_counter() - start - (search.seconds if search is not None else 0.0)
 if storage == "dense":
     result = ScoreFile.from_matrix(wildcards.descriptor, query_seq, database_seq, exclusion, scores, yaw, m)
-    if exclusion >= 0:
-        tic = time.perf_counter()
-        matches = seqslam_matches(scores, seqslam, yaw)
-        seqslam_seconds = time.perf_counter() - tic
 log.info("%s %s vs %s: %s storage, %d queries x %d database keyframes in %.2f s", wildcards.descriptor, query_seq,
          database_seq, storage, result.n_queries, result.n_database, seconds)  # fmt: skip
 result.save(snakemake.output.scores)
-if exclusion >= 0:
+if search is not None:
+    matches = search.matches()
     write_proposals(seqslam_proposals(matches, query_seq, exclusion, f"{wildcards.descriptor}/{query_seq}"),
                     snakemake.output.seqslam)  # fmt: skip
     log.info("SeqSLAM: %d matches in %.2f s (d_s %d, R %d, velocities [%g, %g], uniqueness window %d)",
-             len(matches.q), seqslam_seconds, seqslam.sequence_length, seqslam.contrast_window, seqslam.v_min,
+             len(matches.q), search.seconds, seqslam.sequence_length, seqslam.contrast_window, seqslam.v_min,
              seqslam.v_max, seqslam.uniqueness_window)  # fmt: skip
 Path(snakemake.output.timing).write_text(json.dumps({"score_matrix_s": seconds}, indent=2) + "\n")

@@ -37,6 +37,7 @@ estimate of the pair, so a pair Top1 also proposed is registered once).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,7 +150,8 @@ class SeqSlamSearch:
     the global shift of step 1, which moves every trajectory cost by the same
     ``sequence_length`` x (least enhanced score): :meth:`matches` applies it
     when the last block is in. (Costs are summed before the shift, not after:
-    the same numbers up to float rounding.)
+    the same numbers up to float rounding.) ``seconds`` is the wall time spent
+    in :meth:`add_rows`.
     """
 
     def __init__(self, n_database: int, config: SeqSlamConfig):
@@ -160,11 +162,13 @@ class SeqSlamSearch:
         self._next_row = 0
         self._least = np.inf
         self._found: list[tuple[np.ndarray, ...]] = []
+        self.seconds = 0.0
 
     def add_rows(self, start: int, scores: np.ndarray, yaw: np.ndarray | None = None) -> None:
         """Add score rows ``start`` .. ``start + len(scores) - 1`` (their first P <= n_database columns; the
         rest are invalid) and their yaw estimates (same shape, or None: no estimate). Rows between the previous
         block and ``start`` are taken as wholly invalid."""
+        tic = time.perf_counter()
         if start < self._next_row:
             raise ValueError(f"SeqSLAM rows must come in order: row {start} after row {self._next_row - 1}")
         if start > self._next_row:  # rows skipped as wholly invalid (no valid past): invalid in the windows too
@@ -193,6 +197,7 @@ class SeqSlamSearch:
         self._found.append((start + found, t_best, best, second, velocity, match_yaw))
         self._previous = window[-(self.config.sequence_length - 1) :]  # d_s >= 2: the last d_s - 1 rows
         self._next_row = start + rows
+        self.seconds += time.perf_counter() - tic
 
     def matches(self) -> SeqSlamMatches:
         """Every match so far, with the shifted costs and their scores cost / cost2 (1 when no cost2 or both 0)."""

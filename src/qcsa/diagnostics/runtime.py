@@ -208,13 +208,11 @@ def read_gate_timing(path: str | Path, seq: str, descriptors: list[str]) -> dict
         raise ValueError(f"{path}: not a gate timing file (missing columns {missing})")
     if len(frame) and set(frame["seq"]) != {seq}:
         raise ValueError(f"{path}: timed on {sorted(set(frame['seq']))}, the runtime table times {seq}")
-    absent = [d for d in descriptors if d not in set(frame["descriptor"])]
+    groups = dict(tuple(frame.drop(columns="seq").groupby("descriptor", sort=False)))
+    absent = [d for d in descriptors if d not in groups]
     if absent:
         raise ValueError(f"{path}: no timed pairs of {', '.join(absent)}")
-    return {
-        d: frame[frame["descriptor"] == d].drop(columns=["descriptor", "seq"]).reset_index(drop=True)
-        for d in descriptors
-    }
+    return {d: groups[d].drop(columns="descriptor").reset_index(drop=True) for d in descriptors}
 
 
 def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str) -> pd.DataFrame:
