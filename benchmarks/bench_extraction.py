@@ -6,9 +6,12 @@ absent), builds ScanContext++, LiDAR-Iris, RING++ and NDT-Map-Code from
 config/config.yaml and times ``compute`` per scan in one BLAS/OpenMP/torch
 thread: wall and CPU (process) ms/scan, against the 20 ms/scan target of
 RING++ and NDT-MC. For those two, ``before`` is a verbatim copy of the
-extraction they had before the vectorised rewrite (kept here only, to measure
-the speed-up in the same run), and the largest difference between the two
-descriptors is printed. CPU time is the steadier measure on a busy machine.
+extraction they had before the vectorised rewrite, and for RING++ ``d50d50b``
+one of its extraction at that commit (scipy's cKDTree for the neighbours), both
+kept here only, to measure the speed-up in the same run; each such row also
+prints the current code's CPU speed-up over it and the largest absolute and
+relative difference between the two descriptors (0 = bit-identical). CPU time
+is the steadier measure on a busy machine.
 
     .venv/bin/python benchmarks/bench_extraction.py [--sequence DIR] [--scans 20] [--repeats 2]
 """
@@ -29,7 +32,7 @@ from threadpoolctl import threadpool_limits
 from qcsa.descriptors.base import as_points
 from qcsa.descriptors.ndt_map_code import MIN_EIGENVALUE_RATIO, NdtMapCode
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.descriptors.ring_pp import RingPP
+from qcsa.descriptors.ring_pp import RingPP, _eigen_ratio_2d, _symmetric_eigenvalues
 from qcsa.io.scans import open_scans
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -103,6 +106,53 @@ def former_point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
     return np.where(total[:, None] > 0, features, 0.0)
 
 
+class HeadRingPP(RingPP):
+    """RING++ with the extraction of commit d50d50b: the point features' neighbours from scipy's cKDTree."""
+
+    def bev_cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        normalised = self.normalised_points(points)
+        row = np.clip(np.floor((normalised[:, 0] + 1.0) * 0.5 * self.cells), 0, self.cells - 1).astype(np.int64)
+        col = np.clip(np.floor((normalised[:, 1] + 1.0) * 0.5 * self.cells), 0, self.cells - 1).astype(np.int64)
+        cell = row * self.cells + col
+        if self.bev == "occupancy" or not len(normalised):
+            occupied = np.unique(cell)
+            return occupied, np.ones((len(occupied), self.channels))
+        order = np.argsort(cell, kind="stable")
+        cell = cell[order]
+        starts = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
+        features = head_point_features(normalised, self.neighbours)[order]
+        return cell[starts], np.maximum(np.maximum.reduceat(features, starts, axis=0), 0.0)
+
+
+def head_point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
+    """The RING++ point features of commit d50d50b (unbalanced cKDTree, closed-form eigenvalues)."""
+    k = min(neighbours, len(points))
+    tree = cKDTree(points, leafsize=24, balanced_tree=False, compact_nodes=False)
+    index = np.asarray(tree.query(points, k=k)[1]).reshape(len(points), k)
+    hood = [np.ascontiguousarray(points[:, axis])[index] for axis in range(3)]
+    centred = [axis - axis.mean(axis=1, keepdims=True) for axis in hood]
+    covariance = np.empty((len(points), 3, 3))
+    for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
+        covariance[:, i, j] = covariance[:, j, i] = (centred[i] * centred[j]).sum(axis=1) / k
+    eigen = _symmetric_eigenvalues(covariance).clip(min=0.0)
+    total = eigen.sum(axis=1)
+    safe_total = np.where(total > 0, total, 1.0)
+    share = eigen / safe_total[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        entropy = -np.where(share > 0, share * np.log(share), 0.0).sum(axis=1)
+    features = np.column_stack(
+        [
+            eigen[:, 2] / safe_total,
+            np.cbrt(eigen.prod(axis=1)) / safe_total,
+            entropy,
+            _eigen_ratio_2d(covariance[:, 0, 0], covariance[:, 0, 1], covariance[:, 1, 1]),
+            hood[2].max(axis=1) - hood[2].min(axis=1),
+            covariance[:, 2, 2],
+        ]
+    )
+    return np.where(total[:, None] > 0, features, 0.0)
+
+
 class FormerNdtMapCode(NdtMapCode):
     """NDT-Map-Code with the NDT cells before the rewrite: row-wise voxel unique, nine covariance bincounts."""
 
@@ -137,7 +187,11 @@ class FormerNdtMapCode(NdtMapCode):
         return {"mean": means[enough][valid], "eigenvalues": eigenvalues}
 
 
-FORMER = {"ring_pp": FormerRingPP, "ndt_map_code": FormerNdtMapCode}
+#: Former code per family, oldest first: row label and class.
+FORMER = {
+    "ring_pp": [("before", FormerRingPP), ("d50d50b", HeadRingPP)],
+    "ndt_map_code": [("before", FormerNdtMapCode)],
+}
 
 
 def load_scans(folder: Path, count: int) -> tuple[list[np.ndarray], str]:
@@ -181,22 +235,29 @@ def main() -> None:
     print(f"{len(scans)} scans from {source}, {np.mean([len(p) for p in scans]):.0f} points each")
     print(f"one thread; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     header = f"{'family':<16}{'code':<8}{'wall ms/scan':>13}{'CPU ms/scan':>13}{'target':>8}"
-    print(f"{header}{'speed-up':>10}{'max |diff|':>12}")
+    print(f"{header}{'after x':>9}{'max |diff|':>12}{'max rel':>10}  (after's CPU speed-up and difference vs the row)")
     with threadpool_limits(limits=1):
         for name in FAMILIES:
             params = entries[name]["params"]
             wall, cpu, descriptors = time_compute(build_descriptor(entries[name]["kind"], params), scans, args.repeats)
             target = f"{TARGET_MS[name]:.0f}" if name in TARGET_MS else ""
-            if name not in FORMER:
-                print(f"{name:<16}{'now':<8}{wall:>13.1f}{cpu:>13.1f}{target:>8}")
-                continue
-            former_wall, former_cpu, former = time_compute(FORMER[name](**params), scans, args.repeats)
-            difference = np.abs(descriptors.astype(np.float64) - former).max()
-            print(f"{name:<16}{'before':<8}{former_wall:>13.1f}{former_cpu:>13.1f}{target:>8}")
-            print(
-                f"{name:<16}{'after':<8}{wall:>13.1f}{cpu:>13.1f}{target:>8}"
-                f"{former_cpu / cpu:>9.1f}x{difference:>12.2e}"
-            )
+            label = "after" if name in FORMER else "now"
+            for former_label, former_class in FORMER.get(name, []):
+                former_wall, former_cpu, former = time_compute(former_class(**params), scans, args.repeats)
+                absolute, relative = differences(descriptors, former)
+                print(
+                    f"{name:<16}{former_label:<8}{former_wall:>13.1f}{former_cpu:>13.1f}{target:>8}"
+                    f"{former_cpu / cpu:>8.1f}x{absolute:>12.2e}{relative:>10.1e}"
+                )
+            print(f"{name:<16}{label:<8}{wall:>13.1f}{cpu:>13.1f}{target:>8}")
+
+
+def differences(descriptors: np.ndarray, former: np.ndarray) -> tuple[float, float]:
+    """Largest absolute and relative (to the former value; 0 where both are 0) difference of two descriptor stacks."""
+    absolute = np.abs(descriptors.astype(np.float64) - former)
+    reference = np.abs(former.astype(np.float64))
+    relative = np.divide(absolute, reference, out=np.where(absolute > 0, np.inf, 0.0), where=reference > 0)
+    return float(absolute.max()), float(relative.max())
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
 import copy
 import re
+import subprocess
+import sys
 import tomllib
 
 import pytest
@@ -112,3 +114,24 @@ def test_run_descriptors_selects_entries_and_keeps_the_aliasing_descriptor(defau
         default_config["run_descriptors"] = names
         with pytest.raises(ConfigError, match=message):
             validate_config(default_config)
+
+
+def test_snakefile_imports_and_config_check_do_not_import_torch():
+    """A Snakemake start imports common.smk's modules and checks the config of every family: torch (~2 s to
+    import) must not be among the modules that pulls in, so each family module imports it where it is used."""
+    common = (ROOT / "workflow" / "rules" / "common.smk").read_text()
+    imports = [line for line in common.splitlines() if re.match(r"(from|import) qcsa\b", line)]
+    assert len(imports) >= 5  # the parse below must see the Snakefile's real import lines
+    program = "\n".join(
+        [
+            "import sys, yaml",
+            *imports,
+            "from qcsa.config import validate_config",
+            f"validate_config(yaml.safe_load(open({str(ROOT / 'config' / 'config.yaml')!r})))",
+            "from qcsa.descriptors.registry import BUILTINS",
+            "assert len(BUILTINS) == 7, BUILTINS",
+            "print(sorted(name for name in sys.modules if name == 'torch' or name.startswith('torch.')))",
+        ]
+    )
+    result = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]", result.stdout

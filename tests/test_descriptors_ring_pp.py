@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from qcsa.descriptors.ring_pp import RingPP, _eigen_ratio_2d, _symmetric_eigenvalues, point_features
+from qcsa.descriptors.ring_pp import (
+    RingPP,
+    _eigen_ratio_2d,
+    _symmetric_eigenvalues,
+    nearest_neighbours,
+    point_features,
+)
 from tests.descriptor_reference import reference_descriptors, reference_scan
 from tests.synthetic_scans import default_params, pillars, rotated
 
@@ -31,6 +37,44 @@ def test_point_features_of_a_flat_square_grid():
     features = point_features(grid, neighbours=9)  # every point sees the whole grid
     # Eigenvalues (2/3, 2/3, 0): curvature 0, omnivariance 0, entropy ln 2, 2-D ratio 1, flat heights.
     np.testing.assert_allclose(features, np.tile([0.0, 0.0, np.log(2.0), 1.0, 0.0, 0.0], (9, 1)), atol=1e-12)
+
+
+def surface_points(seed: int, n: int = 400) -> np.ndarray:
+    """(n, 3) points near a wavy surface in the normalised RING++ coordinates (no equidistant neighbours)."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-0.5, 0.5, (n, 2))
+    return np.column_stack([xy, 0.3 + 0.1 * np.sin(6 * xy[:, 0]) * np.cos(4 * xy[:, 1]) + rng.normal(0, 0.01, n)])
+
+
+def test_nearest_neighbours_equal_brute_force_nearest_first():
+    points = surface_points(4)
+    distance = np.linalg.norm(points[:, None] - points[None], axis=2)
+    expected = np.argsort(distance, axis=1)[:, :30]
+    np.testing.assert_array_equal(nearest_neighbours(points, 30), expected)
+
+
+def test_point_features_equal_a_per_point_reference():
+    # Brute-force neighbours, numpy's population covariance and LAPACK eigenvalues, point by point.
+    points, k = surface_points(5, 300), 30
+    distance = np.linalg.norm(points[:, None] - points[None], axis=2)
+    expected = []
+    for row in distance:
+        hood = points[np.argsort(row)[:k]]
+        covariance = np.cov(hood.T, bias=True)
+        eigen = np.linalg.eigvalsh(covariance)[::-1].clip(min=0.0)
+        share = eigen / eigen.sum()
+        planar = np.linalg.eigvalsh(covariance[:2, :2])
+        expected.append(
+            [
+                share[2],
+                np.cbrt(eigen.prod()) / eigen.sum(),
+                -(share * np.log(share)).sum(),
+                planar[0] / planar[1],
+                np.ptp(hood[:, 2]),
+                hood[:, 2].var(),
+            ]
+        )
+    np.testing.assert_allclose(point_features(points, k), expected, rtol=1e-9, atol=1e-15)
 
 
 @pytest.mark.parametrize("quarter_turns", [1, 2, 3])

@@ -12,14 +12,13 @@ import torch
 from qcsa.config import KeyframeConfig
 from qcsa.descriptors.learned.training import (
     Places,
-    QuadrupletTraining,
-    SmoothApTraining,
     place_batch,
     train,
     triplet_batch,
     triplet_loss,
     truncated_smooth_ap_loss,
 )
+from qcsa.descriptors.learned.training_config import QuadrupletTraining, SmoothApTraining
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.scores import retrieval_quality, score_matrix, top_m

@@ -12,13 +12,9 @@ import torch
 from qcsa.config import KeyframeConfig
 from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint, resolve_weights_path
 from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
-from qcsa.descriptors.learned.train_weights import (
-    WORLD_SEPARATION_M,
-    TrainingSetup,
-    train_family_weights,
-    training_positions,
-)
+from qcsa.descriptors.learned.train_weights import WORLD_SEPARATION_M, train_family_weights, training_positions
 from qcsa.descriptors.learned.training import Places, ResumeError, ResumePoints, Validation, train
+from qcsa.descriptors.learned.training_config import TrainingSetup
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
 from qcsa.sim.generate import simulate_sequence

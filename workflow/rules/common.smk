@@ -12,7 +12,7 @@ import yaml
 
 from qcsa.config import ConfigError, validate_config
 from qcsa.descriptors.learned.checkpoints import file_sha256, resolve_weights_path
-from qcsa.descriptors.learned.train_weights import training_setup
+from qcsa.descriptors.learned.training_config import training_setup
 from qcsa.descriptors.registry import plugin_module, resolve_kind
 from qcsa.io.keyframes import minimum_keyframes
 from qcsa.io.sources import parse_source, source_path

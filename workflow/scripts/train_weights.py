@@ -8,7 +8,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from qcsa.descriptors.learned.train_weights import TrainingSetup, train_family_weights
+from qcsa.descriptors.learned.train_weights import train_family_weights
+from qcsa.descriptors.learned.training_config import TrainingSetup
 
 from script_logging import log_to_rule_log
 

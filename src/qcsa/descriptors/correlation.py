@@ -14,10 +14,14 @@ yaw that rotates the database scan onto the query.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from qcsa.poses import wrap_angle
+
+if TYPE_CHECKING:  # torch is imported where it is used (a config check imports this module)
+    import torch
 
 #: Working memory of one block of pairs, bytes. Blocking bounds memory only;
 #: results do not depend on it.
@@ -26,12 +30,16 @@ BLOCK_BYTES = 256 * 2**20
 
 def spectra(features: np.ndarray) -> torch.Tensor:
     """(N, F, S) real features -> (K, N, F) complex64 spectra along S, K = S // 2 + 1."""
+    import torch
+
     x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
     return torch.fft.rfft(x, dim=-1).permute(2, 0, 1).contiguous()
 
 
 def correlate(query_spectra: torch.Tensor, database_spectra: torch.Tensor, shifts: int) -> torch.Tensor:
     """(S, Q, D) float32 correlations from (K, Q, F) query and (K, D, F) database spectra."""
+    import torch
+
     products = torch.matmul(query_spectra.conj(), database_spectra.transpose(1, 2))
     return torch.fft.irfft(products, n=shifts, dim=0)
 
@@ -64,6 +72,8 @@ def phase_correlate(
     Frequencies whose cross-power magnitude is at most ``floor`` times the pair's
     largest are zeroed instead of normalised (they carry round-off, not phase).
     """
+    import torch
+
     products = torch.matmul(query_spectra.conj(), database_spectra.transpose(1, 2))
     magnitude = products.abs()
     keep = magnitude > floor * magnitude.amax(dim=0, keepdim=True)

@@ -35,10 +35,9 @@ image, then T and then M packed along the row axis (``np.packbits``).
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
-import torch
 from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt, validate_call
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
@@ -49,6 +48,9 @@ from qcsa.descriptors.correlation import (
     rows_per_block,
     shift_to_yaw,
 )
+
+if TYPE_CHECKING:  # torch is imported where it is used (a config check imports this module)
+    import torch
 
 #: Relative magnitude below which a cross-power frequency is dropped in the phase correlation.
 PHASE_FLOOR = 1e-5
@@ -137,6 +139,8 @@ class LidarIris(Descriptor):
 
         Decoded in batches of DECODE_BATCH scans so that only the spectra stay in memory.
         """
+        import torch
+
         frequencies, n, half = self.columns // 2 + 1, len(descriptors), self.bits // 2
         out = tuple(
             torch.empty((frequencies, n, features), dtype=torch.complex64) for features in (self.rows, self.bits, half)
@@ -183,6 +187,8 @@ class LidarIris(Descriptor):
         self, q_spectra: list[torch.Tensor], d_spectra: tuple[torch.Tensor, ...]
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """(Q, D) minimum masked Hamming distance and its shift for one block of query spectra."""
+        import torch
+
         columns = self.columns
         agreement = correlate(q_spectra[1], d_spectra[1], columns)
         valid = correlate(q_spectra[2], d_spectra[2], columns)

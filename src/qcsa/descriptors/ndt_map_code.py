@@ -35,7 +35,6 @@ NDTMC-LIO-SAM is not used), with PCL ``VoxelGridCovariance`` semantics:
 from __future__ import annotations
 
 import numpy as np
-import torch
 from pydantic import PositiveFloat, PositiveInt, validate_call
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
@@ -141,6 +140,8 @@ class NdtMapCode(Descriptor):
 
     def distances(self, queries: np.ndarray, database: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q, D) float32 distances 1 - |correlation| in [0, 1] and yaw (radians)."""
+        import torch
+
         q = _centred(check_stack(queries, self.shape, "NdtMapCode queries"))
         d = _centred(check_stack(database, self.shape, "NdtMapCode database"))
         q_norm = torch.from_numpy(np.linalg.norm(q.reshape(len(q), -1), axis=1)).float()

@@ -54,10 +54,9 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-import torch
+import small_gicp
 from pydantic import Field, NonNegativeFloat, PositiveFloat, validate_call
 from scipy import sparse
-from scipy.spatial import cKDTree
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
 from qcsa.descriptors.correlation import chunks, correlate, rows_per_block, shift_to_yaw, spectra
@@ -171,6 +170,8 @@ class RingPP(Descriptor):
 
     def distances(self, queries: np.ndarray, database: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q, D) float32 distances 1 - NCC in [0, 2] and yaw (radians)."""
+        import torch
+
         queries = check_stack(queries, self.shape, "RingPP queries")
         database = check_stack(database, self.shape, "RingPP database")
         q_maps, d_maps = self._normalised_maps(queries), self._normalised_maps(database)
@@ -216,14 +217,12 @@ def point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
     ``points`` (n, 3) in the normalised coordinates; population covariances of each neighbourhood.
     """
     k = min(neighbours, len(points))
-    # An unbalanced tree with larger leaves finds the same neighbours 15-20 % faster on library scans.
-    tree = cKDTree(points, leafsize=24, balanced_tree=False, compact_nodes=False)
-    index = np.asarray(tree.query(points, k=k)[1]).reshape(len(points), k)
+    index = nearest_neighbours(points, k)
     hood = [np.ascontiguousarray(points[:, axis])[index] for axis in range(3)]  # 3 x (n, k)
     centred = [axis - axis.mean(axis=1, keepdims=True) for axis in hood]
     covariance = np.empty((len(points), 3, 3))
     for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
-        covariance[:, i, j] = covariance[:, j, i] = (centred[i] * centred[j]).sum(axis=1) / k
+        covariance[:, i, j] = covariance[:, j, i] = np.einsum("nk,nk->n", centred[i], centred[j]) / k
     eigen = _symmetric_eigenvalues(covariance).clip(min=0.0)
     total = eigen.sum(axis=1)
     safe_total = np.where(total > 0, total, 1.0)
@@ -241,6 +240,16 @@ def point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
         ]
     )
     return np.where(total[:, None] > 0, features, 0.0)
+
+
+def nearest_neighbours(points: np.ndarray, k: int) -> np.ndarray:
+    """(n, k) indices of the ``k`` nearest of the (n, 3) ``points`` to each of them (itself included), nearest first.
+
+    Exact Euclidean k-d tree search, one thread (small_gicp's tree finds the same
+    neighbours as scipy's cKDTree in about two thirds of the time; only the order
+    of equidistant neighbours can differ).
+    """
+    return small_gicp.KdTree(points, num_threads=1).batch_knn_search(points, k, num_threads=1)[0].astype(np.int64)
 
 
 def _symmetric_eigenvalues(matrices: np.ndarray) -> np.ndarray:

@@ -38,15 +38,17 @@ Descriptor array: float32 (augment, rows, columns).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
-import torch
 from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, validate_call
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
 from qcsa.descriptors.correlation import chunks, correlate, rows_per_block, shift_to_yaw, spectra
 from qcsa.poses import wrap_angle
+
+if TYPE_CHECKING:  # torch is imported where it is used (a config check imports this module)
+    import torch
 
 #: Root shifts of the polar archive augmentation in units of ``shift_m`` (T-RO order).
 POLAR_ROOTS = ((0, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1))
@@ -121,6 +123,8 @@ class ScanContextPP(Descriptor):
 
     def distances(self, queries: np.ndarray, database: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q, D) float32 distances in [0, 2] and yaw (radians); see the module docstring."""
+        import torch
+
         queries = check_stack(queries, self.shape, "ScanContextPP queries")[:, 0].astype(np.float64)
         database = check_stack(database, self.shape, "ScanContextPP database").astype(np.float64)
         n_query, n_db, variants, columns = len(queries), len(database), self.augment, self.columns
@@ -199,5 +203,7 @@ def _unit_columns(contexts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _window(centre: torch.Tensor, half_width: int, columns: int) -> torch.Tensor:
     """(2 w + 1, ...) shifts centre - w .. centre + w (mod columns), in that order."""
+    import torch
+
     offsets = torch.arange(-half_width, half_width + 1).reshape(-1, *([1] * centre.ndim))
     return torch.remainder(centre[None] + offsets, columns)

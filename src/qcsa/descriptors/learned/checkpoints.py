@@ -13,10 +13,11 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
-from torch import nn
+if TYPE_CHECKING:  # torch is imported where it is used: the Snakefile imports this module to resolve paths
+    import torch
+    from torch import nn
 
 #: The keys that wrap a state dict in the released files (checked in this order).
 WRAPPER_KEYS = ("state_dict", "model_state_dict")
@@ -52,6 +53,8 @@ def _limited(keys: list[str], limit: int = 12) -> str:
 
 def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any] | None]:
     """The state dict of a checkpoint file and its training record (None for a released file)."""
+    import torch
+
     path = Path(path)
     try:
         raw = torch.load(path, map_location="cpu", weights_only=True)
@@ -131,6 +134,8 @@ def shipped_state_dict(network: nn.Module) -> dict[str, torch.Tensor]:
     (``network.UNUSED_MODULES``, e.g. OverlapTransformer's release-only ``linear``, 118 MB) become zero-stride
     zero tensors of their shape and dtype, which ``torch.save`` stores as one element: a strict load still finds
     every key and shape, and the file does not carry weights nothing reads."""
+    import torch
+
     unused = tuple(f"{name}." for name in getattr(network, "UNUSED_MODULES", ()))
     return {
         key: torch.zeros((), dtype=value.dtype).expand(value.shape) if key.startswith(unused) else value
@@ -140,6 +145,8 @@ def shipped_state_dict(network: nn.Module) -> dict[str, torch.Tensor]:
 
 def save_trained(network: nn.Module, path: str | Path, training: dict[str, Any]) -> None:
     """Write ``network``'s state dict with its training record (sequences, steps, seed, ...)."""
+    import torch
+
     torch.save({"state_dict": network.state_dict(), TRAINING_KEY: training}, path)
 
 

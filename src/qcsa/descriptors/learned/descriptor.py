@@ -30,21 +30,23 @@ from abc import abstractmethod
 from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-import torch
 from pydantic import AfterValidator, PositiveFloat, PositiveInt, validate_call
-from torch import nn
 
 from qcsa.descriptors.base import Descriptor, as_points, check_stack
 from qcsa.descriptors.learned.checkpoints import WeightsOrigin, load_strict
-from qcsa.descriptors.learned.logg3d_net import LoGG3DNet, logg3d_input
-from qcsa.descriptors.learned.minkloc3dv2 import MinkLoc3Dv2, minkloc_input
-from qcsa.descriptors.learned.overlap_transformer import OverlapTransformerNet, collapsed_height, range_image
-from qcsa.descriptors.learned.sparse import SparseScan, SparseTensor, collate
-from qcsa.descriptors.learned.threads import worker_pool
-from qcsa.descriptors.learned.training import QuadrupletTraining, SmoothApTraining, TripletTraining
+from qcsa.descriptors.learned.training_config import QuadrupletTraining, SmoothApTraining, TripletTraining
+
+if TYPE_CHECKING:
+    import torch
+    from torch import nn
+
+    from qcsa.descriptors.learned.sparse import SparseScan, SparseTensor
+
+# torch and the network modules are imported where they are used: checking a config reads these classes'
+# constructor signatures for every configured family, and a Snakemake start should not pay torch's ~2 s import.
 
 #: Length of every learned descriptor.
 DIMENSION = 256
@@ -92,6 +94,8 @@ class LearnedDescriptor(Descriptor):
 
     def initialise(self, seed: int) -> nn.Module:
         """A new network with seeded random weights (before training, or as an untrained baseline)."""
+        import torch
+
         torch.manual_seed(seed)
         self._network = self.build_network()
         self.origin = WeightsOrigin(f"untrained (seed {seed})", None)
@@ -139,6 +143,10 @@ class LearnedDescriptor(Descriptor):
         the workers' preparing and network time summed over the batches (the
         wall time is shorter when ``threads`` > 1 and the cores are free).
         """
+        import torch
+
+        from qcsa.descriptors.learned.threads import worker_pool
+
         network = self.network.eval()
 
         def describe(points: list[np.ndarray]) -> tuple[np.ndarray, float]:
@@ -198,6 +206,8 @@ class OverlapTransformer(LearnedDescriptor):
         threads: PositiveInt,
         training: TripletTraining,
     ):
+        from qcsa.descriptors.learned.overlap_transformer import collapsed_height
+
         super().__init__(weights=weights, batch_size=batch_size, threads=threads, training=training)
         if not fov_down_deg < fov_up_deg:
             raise ValueError(f"fov_down_deg ({fov_down_deg}) must be below fov_up_deg ({fov_up_deg})")
@@ -211,12 +221,18 @@ class OverlapTransformer(LearnedDescriptor):
         )  # fmt: skip
 
     def build_network(self) -> nn.Module:
+        from qcsa.descriptors.learned.overlap_transformer import OverlapTransformerNet
+
         return OverlapTransformerNet(self.projection["height"])
 
     def prepare(self, points: np.ndarray) -> np.ndarray:
+        from qcsa.descriptors.learned.overlap_transformer import range_image
+
         return range_image(as_points(points), **self.projection)
 
     def collate(self, items: list[np.ndarray]) -> torch.Tensor:
+        import torch
+
         return torch.from_numpy(np.stack(items)).float().unsqueeze(1)
 
 
@@ -239,12 +255,18 @@ class LoGG3DNetDescriptor(LearnedDescriptor):
         self.voxel_m = voxel_m
 
     def build_network(self) -> nn.Module:
+        from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
+
         return LoGG3DNet()
 
     def prepare(self, points: np.ndarray) -> SparseScan:
+        from qcsa.descriptors.learned.logg3d_net import logg3d_input
+
         return logg3d_input(as_points(points), self.voxel_m)
 
     def collate(self, items: list[SparseScan]) -> SparseTensor:
+        from qcsa.descriptors.learned.sparse import collate
+
         return collate(items)
 
 
@@ -274,10 +296,16 @@ class MinkLoc3Dv2Descriptor(LearnedDescriptor):
         )  # fmt: skip
 
     def build_network(self) -> nn.Module:
+        from qcsa.descriptors.learned.minkloc3dv2 import MinkLoc3Dv2
+
         return MinkLoc3Dv2()
 
     def prepare(self, points: np.ndarray) -> SparseScan:
+        from qcsa.descriptors.learned.minkloc3dv2 import minkloc_input
+
         return minkloc_input(as_points(points), **self.submap)
 
     def collate(self, items: list[SparseScan]) -> SparseTensor:
+        from qcsa.descriptors.learned.sparse import collate
+
         return collate(items)

@@ -17,7 +17,7 @@ Files written:
   modules the forward pass never reads are stored as zeros taking no space
   (:func:`~qcsa.descriptors.learned.checkpoints.shipped_state_dict`).
 * ``<family>.json``, the card: ``family``, ``command``, ``config_hash`` (of
-  :class:`TrainingSetup` without ``checkpoint_every``), ``setup`` (the entry
+  :class:`~qcsa.descriptors.learned.training_config.TrainingSetup` without ``checkpoint_every``), ``setup`` (the entry
   trained, schedule, retrieval keys, data), ``data`` (keyframes per training
   and validation sequence), ``steps``, ``best_step``, ``stopped_early``,
   ``seconds``, ``seconds_per_step``, ``loss`` (per step), ``validation``
@@ -32,7 +32,6 @@ trains every learned family.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import sys
@@ -42,66 +41,14 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
-from pydantic import BaseModel, ConfigDict
 
-from qcsa.config import PipelineConfig
 from qcsa.descriptors.learned.checkpoints import file_sha256, shipped_state_dict
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.learned.training import ResumePoints, Validation, train
+from qcsa.descriptors.learned.training_config import TrainingSetup
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import Sequence, load_sequence, planar_poses
 from qcsa.scores import retrieval_quality, score_matrix, top_m
-
-
-class TrainingSetup(BaseModel):
-    """Everything one family's run depends on: the entry trained, the schedule, the retrieval keys, the data."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    family: str
-    entry: dict[str, Any]
-    training_sequences: list[str]
-    validation_sequences: list[str]
-    eval_every: int
-    patience: int
-    checkpoint_every: int
-    exclusion_frames: int
-    revisit_radius_m: float
-    wrong_far_m: float
-    data: dict[str, Any]
-
-    def config_hash(self) -> str:
-        """16 hex digits of the SHA-256 of the setup as sorted JSON (``checkpoint_every`` left out: it changes
-        no result)."""
-        text = json.dumps(self.model_dump(exclude={"checkpoint_every"}), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
-    """The :class:`TrainingSetup` of ``family`` under a validated pipeline config (the rule's params)."""
-    spec = config.weights_training
-    entry = spec.family_entry(family, config.descriptors[family].model_dump())
-    entry["params"] = {key: value for key, value in entry["params"].items() if key != "threads"}  # the rule's
-    world = config.simulation.world.model_dump()
-    return TrainingSetup(
-        family=family,
-        entry=entry,
-        training_sequences=spec.training_sequences,
-        validation_sequences=spec.validation,
-        eval_every=spec.eval_every,
-        patience=spec.patience,
-        checkpoint_every=spec.checkpoint_every,
-        exclusion_frames=config.retrieval.exclusion_frames,
-        revisit_radius_m=config.aliasing.revisit_radius_m,
-        wrong_far_m=config.aliasing.wrong_far_m,
-        data={
-            "sequences": {name: route.model_dump() for name, route in spec.sequences.items()},
-            "worlds": {name: spec.world_section(name, world) for name in spec.worlds},
-            "simulation": config.simulation.model_dump(include={"lidar", "route", "odometry"}),
-            "keyframes": config.keyframes.model_dump(),
-        },
-    )
-
 
 #: Metres between the frames of two training worlds in the pooled positions: their keyframes are never positives.
 WORLD_SEPARATION_M = 1.0e6

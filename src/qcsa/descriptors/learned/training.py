@@ -42,62 +42,17 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from qcsa.descriptors.learned.threads import one_torch_thread, worker_pool
+from qcsa.descriptors.learned.training_config import QuadrupletTraining, SmoothApTraining, TripletTraining
 from qcsa.progress import progress_bar
 
 if TYPE_CHECKING:  # the descriptor module imports this one
     from qcsa.descriptors.learned.descriptor import LearnedDescriptor
-
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
-
-
-class _Training(BaseModel):
-    """Budget, seed, optimiser and place thresholds shared by every family."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    steps: PositiveInt
-    seed: int
-    learning_rate: PositiveFloat
-    weight_decay: Annotated[float, Field(ge=0)]
-    positive_m: PositiveFloat
-    negative_m: PositiveFloat
-
-    @model_validator(mode="after")
-    def _radii(self):
-        if self.positive_m >= self.negative_m:
-            raise ValueError("positive_m must be below negative_m")
-        return self
-
-
-class TripletTraining(_Training):
-    """Per step: one query, ``positives`` positives, ``negatives`` negatives; triplet ``margin``."""
-
-    positives: PositiveInt
-    negatives: PositiveInt
-    margin: PositiveFloat
-
-
-class QuadrupletTraining(TripletTraining):
-    """The triplet batch plus one other negative; ``second_margin`` for the negative-other pairs."""
-
-    second_margin: PositiveFloat
-
-
-class SmoothApTraining(_Training):
-    """Per step: ``places`` places x ``scans_per_place`` keyframes; truncated smooth AP."""
-
-    places: Annotated[int, Field(ge=2)]
-    scans_per_place: Annotated[int, Field(ge=2)]
-    positives_per_query: PositiveInt
-    tau: PositiveFloat
 
 
 class TrainingDataError(ValueError):
