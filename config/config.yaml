@@ -417,8 +417,8 @@ descriptors:
     # Constructor arguments.
     params:
       # Checkpoint file, loaded strictly (released: pretrained_overlap_transformer.pth.tar, KITTI), or null = train on training_sequences (below).
-      weights: null
-      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/overlap_transformer.pt
+      # Default: the shipped checkpoint (snakemake -j2 train_weights on the weights_training routes; card and curves beside it).
+      weights: weights/overlap_transformer.pt
       # Range-image rows (released 64, KITTI HDL-64; = simulation.lidar.beams).
       height: 64
       # Range-image columns (released 900).

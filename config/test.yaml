@@ -26,7 +26,7 @@ run_descriptors: [scan_context_pp, lidar_iris, minkloc3d_v2]
 # default loads a shipped checkpoint: the tests exercise the in-pipeline training).
 descriptors:
   overlap_transformer:
-    params: {width: 90, batch_size: 32, training: {steps: 2, positives: 2, negatives: 2}}
+    params: {weights: null, width: 90, batch_size: 32, training: {steps: 2, positives: 2, negatives: 2}}
   logg3d_net:
     params: {voxel_m: 2.0, batch_size: 32, training: {steps: 2}}
   minkloc3d_v2:

@@ -177,28 +177,34 @@ def test_a_truncated_scan_that_is_not_a_keyframe_stops_the_import_naming_the_fil
 def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
     """SIGINT leaves the running job's outputs flagged incomplete; the default profile's rerun-incomplete makes
     the same command start that job over instead of refusing (run from the repository root, as a user does)."""
-    overlay = tmp_path / "overlay.yaml"
-    overlay.write_text(yaml.safe_dump({"dataset": "faults_sigint", "paper_tables_dir": "results/faults_sigint/t"}))
     target = "results/faults_sigint/sequences/t02/keyframes.parquet"
-    command = [
-        sys.executable, "-m", "snakemake", "--cores", "1", "--directory", str(tmp_path), target,
-        "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
-    ]  # fmt: skip
-    first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    # Snakemake flags a job's outputs in .snakemake/incomplete/ when the job starts: interrupt it right then.
-    incomplete = tmp_path / ".snakemake" / "incomplete"
-    deadline = time.monotonic() + 120
-    while first.poll() is None and time.monotonic() < deadline:
-        if incomplete.is_dir() and any(incomplete.iterdir()):
+    # On a loaded machine the 3 s job can end before the interrupt lands: start over in a fresh directory then.
+    for attempt in range(3):
+        workdir = tmp_path / f"attempt{attempt}"
+        workdir.mkdir()
+        overlay = workdir / "overlay.yaml"
+        overlay.write_text(yaml.safe_dump({"dataset": "faults_sigint", "paper_tables_dir": "results/faults_sigint/t"}))
+        command = [
+            sys.executable, "-m", "snakemake", "--cores", "1", "--directory", str(workdir), target,
+            "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
+        ]  # fmt: skip
+        first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        # Snakemake flags a job's outputs in .snakemake/incomplete/ when the job starts: interrupt it right then.
+        incomplete = workdir / ".snakemake" / "incomplete"
+        deadline = time.monotonic() + 120
+        while first.poll() is None and time.monotonic() < deadline:
+            if incomplete.is_dir() and any(incomplete.iterdir()):
+                break
+            time.sleep(0.01)
+        first.send_signal(signal.SIGINT)
+        interrupted = first.communicate(timeout=120)[0]
+        if first.returncode != 0:
             break
-        time.sleep(0.01)
-    first.send_signal(signal.SIGINT)
-    interrupted = first.communicate(timeout=120)[0]
-    assert first.returncode != 0, interrupted[-2000:]
+    assert first.returncode != 0, f"three runs finished before the interrupt landed:\n{interrupted[-2000:]}"
     resumed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
     output = resumed.stdout + resumed.stderr
     assert resumed.returncode == 0 and "simulate_sequence" in output, output[-3000:]
-    assert (tmp_path / target).is_file()
+    assert (workdir / target).is_file()
 
 
 # ----------------------------------------------------------------------------- item 6: source.root
