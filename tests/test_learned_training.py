@@ -27,6 +27,8 @@ from tests.conftest import ROOT
 from tests.synthetic_scans import default_params, pillars
 from tests.test_sim_world import tiny_simulation
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # the passes of the direct-training tests
+
 COMMON = dict(steps=1, seed=0, learning_rate=1e-3, weight_decay=0.0, positive_m=1.0, negative_m=3.0)
 QUAD = QuadrupletTraining(**COMMON, positives=2, negatives=3, margin=0.5, second_margin=0.3)
 SMOOTH_AP = SmoothApTraining(**COMMON, places=3, scans_per_place=2, positives_per_query=4, tau=0.01)

@@ -245,9 +245,10 @@ def point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
 def nearest_neighbours(points: np.ndarray, k: int) -> np.ndarray:
     """(n, k) indices of the ``k`` nearest of the (n, 3) ``points`` to each of them (itself included), nearest first.
 
-    Exact Euclidean k-d tree search, one thread (small_gicp's tree finds the same
-    neighbours as scipy's cKDTree in about two thirds of the time; only the order
-    of equidistant neighbours can differ).
+    Exact Euclidean k-d tree search, one thread: small_gicp's tree, about two thirds
+    of the time of scipy's cKDTree. Where two points tie for the k-th place either
+    may be kept (the k-nearest set is not unique there), and the two trees can
+    choose differently: on the default run 1 point of 11,646 in one lib03 scan.
     """
     return small_gicp.KdTree(points, num_threads=1).batch_knn_search(points, k, num_threads=1)[0].astype(np.int64)
 
