@@ -178,7 +178,7 @@ def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
     """SIGINT leaves the running job's outputs flagged incomplete; the default profile's rerun-incomplete makes
     the same command start that job over instead of refusing (run from the repository root, as a user does)."""
     target = "results/faults_sigint/sequences/t02/keyframes.parquet"
-    # On a loaded machine the 3 s job can end before the interrupt lands: start over in a fresh directory then.
+    # On a loaded machine the 2 s job can end before the interrupt lands: start over in a fresh directory then.
     for attempt in range(3):
         workdir = tmp_path / f"attempt{attempt}"
         workdir.mkdir()
@@ -189,11 +189,14 @@ def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
             "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
         ]  # fmt: skip
         first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        # Snakemake flags a job's outputs in .snakemake/incomplete/ when the job starts: interrupt it right then.
-        incomplete = workdir / ".snakemake" / "incomplete"
+        # Interrupt once the job's script is running (its log exists): Snakemake has flagged the outputs in
+        # .snakemake/incomplete/ by then. A signal sent at the flag itself can land while Snakemake spawns the job
+        # and be lost.
+        job_log = workdir / "logs" / "faults_sigint" / "simulate_sequence" / "t02.log"
         deadline = time.monotonic() + 120
         while first.poll() is None and time.monotonic() < deadline:
-            if incomplete.is_dir() and any(incomplete.iterdir()):
+            if job_log.is_file():
+                assert any((workdir / ".snakemake" / "incomplete").iterdir())
                 break
             time.sleep(0.01)
         first.send_signal(signal.SIGINT)

@@ -23,8 +23,8 @@ class Tiny(torch.nn.Module):
 
 
 def small_ot(**overrides):
-    """The default OverlapTransformer entry at a small width (any width runs the released network)."""
-    params = default_params("overlap_transformer") | {"width": 48, "batch_size": 3} | overrides
+    """The default OverlapTransformer entry at a small width (any width runs the released network), no weights."""
+    params = default_params("overlap_transformer") | {"weights": None, "width": 48, "batch_size": 3} | overrides
     return build_descriptor("overlap_transformer", params)
 
 
@@ -32,7 +32,8 @@ def test_the_three_families_are_registered_learned_and_configured():
     for name in FAMILIES:
         assert issubclass(BUILTINS[name], LearnedDescriptor)
         descriptor = build_descriptor(name, default_params(name))
-        shipped = {"minkloc3d_v2": "weights/minkloc3d_v2.pt"}.get(name)  # the default loads the shipped file
+        shipped = {"minkloc3d_v2": "weights/minkloc3d_v2.pt", "overlap_transformer": "weights/overlap_transformer.pt"}
+        shipped = shipped.get(name)  # the default loads the shipped file
         assert descriptor.weights == shipped and descriptor.threads == 2
     assert BUILTINS["overlap_transformer"].metric == "euclidean"
     assert BUILTINS["logg3d_net"].metric == "cosine"
