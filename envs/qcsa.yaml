@@ -24,6 +24,7 @@ dependencies:
       - rosbags==0.11.9
       - networkx==3.6.1
       - pytest==9.2.0
+      - pytest-xdist==3.9.0
       - hypothesis==6.173.2
       - evo==1.38.1
       - threadpoolctl==3.8.0

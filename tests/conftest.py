@@ -50,6 +50,24 @@ def finished_workflow(tmp_path_factory) -> Path:
     return workdir
 
 
+@pytest.hookimpl(tryfirst=True)  # before pytest-xdist's hook reads the group markers
+def pytest_collection_modifyitems(items):
+    """Work units for pytest-xdist's ``--dist loadgroup`` (pyproject.toml): the tests of the shared finished run
+    form one unit (the run is made once per session), every other module is a unit of its own (its module-scoped
+    fixtures are built once). The shared run comes first and the other end-to-end (``workflow``) modules next, so
+    the longest pieces of work start while the short unit tests fill the other worker."""
+    for item in items:
+        shared = "finished_workflow" in getattr(item, "fixturenames", ())
+        item.add_marker(pytest.mark.xdist_group("finished_workflow" if shared else item.module.__name__))
+    items.sort(
+        key=lambda item: 0
+        if "finished_workflow" in getattr(item, "fixturenames", ())
+        else 1
+        if item.get_closest_marker("workflow")
+        else 2
+    )
+
+
 def copy_workdir(source: Path, destination: Path) -> Path:
     """A copy of a finished working directory, timestamps and Snakemake metadata included."""
     shutil.copytree(source, destination, symlinks=True, copy_function=shutil.copy2)

@@ -177,37 +177,33 @@ def test_a_truncated_scan_that_is_not_a_keyframe_stops_the_import_naming_the_fil
 def test_a_run_interrupted_by_ctrl_c_resumes_with_the_same_command(tmp_path):
     """SIGINT leaves the running job's outputs flagged incomplete; the default profile's rerun-incomplete makes
     the same command start that job over instead of refusing (run from the repository root, as a user does)."""
+    overlay = tmp_path / "overlay.yaml"
+    overlay.write_text(yaml.safe_dump({"dataset": "faults_sigint", "paper_tables_dir": "results/faults_sigint/t"}))
     target = "results/faults_sigint/sequences/t02/keyframes.parquet"
-    # On a loaded machine the 2 s job can end before the interrupt lands: start over in a fresh directory then.
-    for attempt in range(3):
-        workdir = tmp_path / f"attempt{attempt}"
-        workdir.mkdir()
-        overlay = workdir / "overlay.yaml"
-        overlay.write_text(yaml.safe_dump({"dataset": "faults_sigint", "paper_tables_dir": "results/faults_sigint/t"}))
-        command = [
-            sys.executable, "-m", "snakemake", "--cores", "1", "--directory", str(workdir), target,
-            "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
-        ]  # fmt: skip
-        first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        # Interrupt once the job's script is running (its log exists): Snakemake has flagged the outputs in
-        # .snakemake/incomplete/ by then. A signal sent at the flag itself can land while Snakemake spawns the job
-        # and be lost.
-        job_log = workdir / "logs" / "faults_sigint" / "simulate_sequence" / "t02.log"
-        deadline = time.monotonic() + 120
-        while first.poll() is None and time.monotonic() < deadline:
-            if job_log.is_file():
-                assert any((workdir / ".snakemake" / "incomplete").iterdir())
-                break
-            time.sleep(0.01)
-        first.send_signal(signal.SIGINT)
-        interrupted = first.communicate(timeout=120)[0]
-        if first.returncode != 0:
-            break
-    assert first.returncode != 0, f"three runs finished before the interrupt landed:\n{interrupted[-2000:]}"
+    command = [
+        sys.executable, "-m", "snakemake", "--cores", "1", "--directory", str(tmp_path), target,
+        "--configfile", str(ROOT / "config" / "test.yaml"), str(overlay),
+    ]  # fmt: skip
+    # SIGINT back to its default in the child: a test run started in the background (`pytest &`) inherits it
+    # ignored, and Snakemake would then never see the interrupt.
+    first = subprocess.Popen(
+        command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    # Interrupt once the job's script runs (its log exists): Snakemake has flagged its outputs in
+    # .snakemake/incomplete/ by then.
+    job_log = tmp_path / "logs" / "faults_sigint" / "simulate_sequence" / "t02.log"
+    deadline = time.monotonic() + 120
+    while first.poll() is None and time.monotonic() < deadline and not job_log.is_file():
+        time.sleep(0.01)
+    assert any((tmp_path / ".snakemake" / "incomplete").iterdir())
+    first.send_signal(signal.SIGINT)
+    interrupted = first.communicate(timeout=120)[0]
+    assert first.returncode != 0, interrupted[-2000:]
     resumed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
     output = resumed.stdout + resumed.stderr
     assert resumed.returncode == 0 and "simulate_sequence" in output, output[-3000:]
-    assert (workdir / target).is_file()
+    assert (tmp_path / target).is_file()
 
 
 # ----------------------------------------------------------------------------- item 6: source.root
