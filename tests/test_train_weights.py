@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from qcsa.config import KeyframeConfig
+from qcsa.config import KeyframeConfig, validate_config
 from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint, resolve_weights_path
 from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
 from qcsa.descriptors.learned.train_weights import WORLD_SEPARATION_M, train_family_weights, training_positions
 from qcsa.descriptors.learned.training import Places, ResumeError, ResumePoints, Validation, train
-from qcsa.descriptors.learned.training_config import TrainingSetup
+from qcsa.descriptors.learned.training_config import TrainingSetup, training_setup
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence
 from qcsa.sim.generate import simulate_sequence
@@ -153,6 +153,17 @@ def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, we
     shipped = build_descriptor("logg3d_net", {**params, "threads": 1, "weights": str(weights)})
     scans = [load_sequence(weights_sequences["wv1"]).scans.load(k) for k in range(5)]
     assert shipped.extract(scans, 1)[0].shape == (5, 256)
+
+
+def test_the_setup_hash_ignores_the_weights_a_config_loads(default_config):
+    """Pointing the config at the file a run made (or back to null) is not another training run."""
+    shipped = training_setup(validate_config(default_config), "overlap_transformer")
+    default_config["descriptors"]["overlap_transformer"]["params"]["weights"] = None
+    untrained = training_setup(validate_config(default_config), "overlap_transformer")
+    assert "weights" not in shipped.entry["params"]
+    assert shipped.config_hash() == untrained.config_hash()
+    default_config["descriptors"]["overlap_transformer"]["params"]["training"]["margin"] = 0.25
+    assert training_setup(validate_config(default_config), "overlap_transformer").config_hash() != shipped.config_hash()
 
 
 def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):

@@ -97,7 +97,7 @@ def train_family_weights(
 ) -> dict[str, Any]:
     """Train ``setup.family`` (resuming from ``resume_path`` if it holds this setup's checkpoint), write the best
     weights to ``weights_path`` and the card to ``card_path``; return the card."""
-    descriptor = build_descriptor(setup.entry["kind"], {**setup.entry["params"], "threads": threads})
+    descriptor = build_descriptor(setup.entry["kind"], {**setup.entry["params"], "weights": None, "threads": threads})
     training = [load_sequence(sequence_dirs[name]) for name in setup.training_sequences]
     validation = [load_sequence(sequence_dirs[name]) for name in setup.validation_sequences]
     scans = [lambda s=s, k=k: s.scans.load(k) for s in training for k in range(len(s))]

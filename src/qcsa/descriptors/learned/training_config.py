@@ -91,7 +91,8 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
     """The :class:`TrainingSetup` of ``family`` under a validated pipeline config (the rule's params)."""
     spec = config.weights_training
     entry = spec.family_entry(family, config.descriptors[family].model_dump())
-    entry["params"] = {key: value for key, value in entry["params"].items() if key != "threads"}  # the rule's
+    # Left out: threads (the rule's) and weights (what the run makes; the default config points at the shipped file).
+    entry["params"] = {key: value for key, value in entry["params"].items() if key not in ("threads", "weights")}
     world = config.simulation.world.model_dump()
     return TrainingSetup(
         family=family,
