@@ -32,7 +32,7 @@ from threadpoolctl import threadpool_limits
 from qcsa.descriptors.base import as_points
 from qcsa.descriptors.ndt_map_code import MIN_EIGENVALUE_RATIO, NdtMapCode
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.descriptors.ring_pp import RingPP, _eigen_ratio_2d, _symmetric_eigenvalues
+from qcsa.descriptors.ring_pp import RingPP, neighbourhood_features
 from qcsa.io.scans import open_scans
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,32 +125,10 @@ class HeadRingPP(RingPP):
 
 
 def head_point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
-    """The RING++ point features of commit d50d50b (unbalanced cKDTree, closed-form eigenvalues)."""
+    """The RING++ point features with the neighbour search of commit d50d50b (unbalanced cKDTree)."""
     k = min(neighbours, len(points))
     tree = cKDTree(points, leafsize=24, balanced_tree=False, compact_nodes=False)
-    index = np.asarray(tree.query(points, k=k)[1]).reshape(len(points), k)
-    hood = [np.ascontiguousarray(points[:, axis])[index] for axis in range(3)]
-    centred = [axis - axis.mean(axis=1, keepdims=True) for axis in hood]
-    covariance = np.empty((len(points), 3, 3))
-    for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
-        covariance[:, i, j] = covariance[:, j, i] = (centred[i] * centred[j]).sum(axis=1) / k
-    eigen = _symmetric_eigenvalues(covariance).clip(min=0.0)
-    total = eigen.sum(axis=1)
-    safe_total = np.where(total > 0, total, 1.0)
-    share = eigen / safe_total[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        entropy = -np.where(share > 0, share * np.log(share), 0.0).sum(axis=1)
-    features = np.column_stack(
-        [
-            eigen[:, 2] / safe_total,
-            np.cbrt(eigen.prod(axis=1)) / safe_total,
-            entropy,
-            _eigen_ratio_2d(covariance[:, 0, 0], covariance[:, 0, 1], covariance[:, 1, 1]),
-            hood[2].max(axis=1) - hood[2].min(axis=1),
-            covariance[:, 2, 2],
-        ]
-    )
-    return np.where(total[:, None] > 0, features, 0.0)
+    return neighbourhood_features(points, np.asarray(tree.query(points, k=k)[1]).reshape(len(points), k))
 
 
 class FormerNdtMapCode(NdtMapCode):

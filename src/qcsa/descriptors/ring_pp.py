@@ -216,8 +216,12 @@ def point_features(points: np.ndarray, neighbours: int) -> np.ndarray:
 
     ``points`` (n, 3) in the normalised coordinates; population covariances of each neighbourhood.
     """
-    k = min(neighbours, len(points))
-    index = nearest_neighbours(points, k)
+    return neighbourhood_features(points, nearest_neighbours(points, min(neighbours, len(points))))
+
+
+def neighbourhood_features(points: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(n, 6) LPD-Net features of each point's neighbourhood ``points[index[i]]`` ((n, k) indices)."""
+    k = index.shape[1]
     hood = [np.ascontiguousarray(points[:, axis])[index] for axis in range(3)]  # 3 x (n, k)
     centred = [axis - axis.mean(axis=1, keepdims=True) for axis in hood]
     covariance = np.empty((len(points), 3, 3))
