@@ -84,7 +84,9 @@ rule score_matrix:
         f"{BENCHMARKS}/score_matrix/{{descriptor}}/{{seq}}.tsv"
     conda:
         "../envs/qcsa.yaml"
-    threads: 2
+    # One thread: a score job is mostly process start and one-thread scoring (LiDAR Iris alone gains from a
+    # second thread), so -j2 runs two side by side; `snakemake --set-threads <rule>=N` raises it.
+    threads: 1
     resources:
         mem_mb=score_matrix_mem_mb,
         runtime=10,
@@ -116,7 +118,9 @@ rule cross_score_matrix:
         database_seq=SEQUENCE_NAMES,
     conda:
         "../envs/qcsa.yaml"
-    threads: 2
+    # One thread: a score job is mostly process start and one-thread scoring (LiDAR Iris alone gains from a
+    # second thread), so -j2 runs two side by side; `snakemake --set-threads <rule>=N` raises it.
+    threads: 1
     resources:
         mem_mb=score_matrix_mem_mb,
         runtime=10,

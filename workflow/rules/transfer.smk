@@ -87,7 +87,9 @@ rule transfer_scores:
         database_seq="|".join(TRANSFER_SEQUENCES),
     conda:
         "../envs/qcsa.yaml"
-    threads: 2
+    # One thread: a score job is mostly process start and one-thread scoring (LiDAR Iris alone gains from a
+    # second thread), so -j2 runs two side by side; `snakemake --set-threads <rule>=N` raises it.
+    threads: 1
     resources:
         mem_mb=score_matrix_mem_mb,
         runtime=10,
