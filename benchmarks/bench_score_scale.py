@@ -11,7 +11,8 @@ Per N, one subprocess (one thread) runs, with the default config's retrieval, qc
 and scores values:
 
 * scores: ``qcsa.scores.paths_score_file`` ("paths") or ``score_matrix`` + ``ScoreFile.from_matrix`` ("dense");
-* calibration: ``qcsa.calibration.calibration_sequence`` and ``calibrate_fold`` (the sequence calibrates a fold
+* calibration: ``qcsa.calibration.calibration_samples``, ``calibration_sequence``, ``fit_fold_maps`` and
+  ``calibrate_fold`` (the sequence calibrates a fold
   for itself under another name: in-sample, for timing only);
 * admission: ``qcsa.admission.qcsa.triggered_representatives`` at the default delta;
 * seqslam: ``qcsa.admission.seqslam.SeqSlamSearch`` over the score blocks at the default ``seqslam`` values (the
@@ -106,7 +107,7 @@ def child(n: int, storage: str) -> dict:
     torch.set_num_threads(1)
     from qcsa.admission.qcsa import SegmentSettings, triggered_representatives
     from qcsa.admission.seqslam import SeqSlamSearch, seqslam_matches
-    from qcsa.calibration import calibrate_fold, calibration_sequence
+    from qcsa.calibration import calibrate_fold, calibration_samples, calibration_sequence, fit_fold_maps
     from qcsa.config import LabelsConfig, SeqSlamConfig
     from qcsa.descriptors.registry import build_descriptor
     from qcsa.scores import ScoreFile, paths_score_file, score_blocks, score_matrix
@@ -143,17 +144,20 @@ def child(n: int, storage: str) -> dict:
     score_file = stage("scores", scores)
 
     def calibration():
-        sequence, samples = calibration_sequence(
-            "bench-cal", score_file, labels, directions=directions, horizon=horizon,
-            labels_config=LabelsConfig(**config["labels"]),
+        labels_config = LabelsConfig(**config["labels"])
+        samples = calibration_samples(
+            score_file, labels, labels_config=labels_config,
             generic_null_max_samples=config["llr_tests"]["generic_null_max_samples"],
             rng=np.random.default_rng(config["llr_tests"]["seed"]),
         )  # fmt: skip
-        return calibrate_fold(
-            "bench", [sequence], {"bench-cal": samples}, horizon=horizon, clip=tuple(qcsa["llr_clip"]),
-            grid_points=qcsa["kde_grid_points"], min_samples=qcsa["kde_min_samples"],
-            min_bandwidth_fraction=qcsa["kde_min_bandwidth_fraction"],
+        sequence = calibration_sequence(
+            "bench-cal", score_file, labels, directions=directions, horizon=horizon, labels_config=labels_config
+        )
+        maps = fit_fold_maps(
+            ["bench-cal"], {"bench-cal": samples}, clip=tuple(qcsa["llr_clip"]), grid_points=qcsa["kde_grid_points"],
+            min_samples=qcsa["kde_min_samples"], min_bandwidth_fraction=qcsa["kde_min_bandwidth_fraction"],
         )  # fmt: skip
+        return calibrate_fold("bench", [sequence], maps, horizon=horizon)
 
     fold = stage("calibration", calibration)
     settings = SegmentSettings(directions, horizon, qcsa["representatives"])

@@ -7,7 +7,13 @@ import pytest
 from qcsa.admission.llr_tests import LLR_STAGES, stage_admissions
 from qcsa.admission.qcsa import SegmentSettings, triggered_representatives
 from qcsa.admission.seqslam import SeqSlamSearch, seqslam_matches
-from qcsa.calibration import calibrate_fold, calibration_sequence
+from qcsa.calibration import (
+    calibrate_fold,
+    calibrate_loso,
+    calibration_samples,
+    calibration_sequence,
+    fit_fold_maps,
+)
 from qcsa.config import ConfigError, LabelsConfig, LlrTestConfig, SeqSlamConfig, validate_config
 from qcsa.descriptors.scan_context_pp import ScanContextPP
 from qcsa.labels import ReferenceLabels, positive_cluster_pairs, reference_segments
@@ -131,16 +137,16 @@ def test_calibration_and_admission_are_identical_in_both_storages():
     for storage in (0, 1):
         sequences, samples = [], {}
         for seq in ("a", "b"):
-            sequence, sample = calibration_sequence(
-                seq, files[seq][storage], labels, directions=list(DIRECTIONS), horizon=HORIZON,
-                labels_config=LABELS, generic_null_max_samples=500, rng=np.random.default_rng(4),
+            samples[seq] = calibration_samples(
+                files[seq][storage], labels, labels_config=LABELS, generic_null_max_samples=500,
+                rng=np.random.default_rng(4),
             )  # fmt: skip
-            sequences.append(sequence)
-            samples[seq] = sample
-        fold = calibrate_fold(
-            "c", sequences, samples, horizon=HORIZON, clip=(-4.0, 4.0), grid_points=128, min_samples=5,
-            min_bandwidth_fraction=0.01,
-        )  # fmt: skip
+            sequences.append(calibration_sequence(
+                seq, files[seq][storage], labels, directions=list(DIRECTIONS), horizon=HORIZON, labels_config=LABELS
+            ))  # fmt: skip
+        maps = fit_fold_maps(["a", "b"], samples, clip=(-4.0, 4.0), grid_points=128, min_samples=5,
+                             min_bandwidth_fraction=0.01)  # fmt: skip
+        fold = calibrate_fold("c", sequences, maps, horizon=HORIZON)
         trigger = triggered_representatives(files["c"][storage], fold, 0.3, settings)
         admitted = [
             stage_admissions(stage, files["c"][storage], fold, tests, directions=list(DIRECTIONS), horizon=HORIZON)
@@ -162,6 +168,47 @@ def test_calibration_and_admission_are_identical_in_both_storages():
     for (dense_pairs, dense_boundary), (paths_pairs, paths_boundary) in zip(dense_admitted, paths_admitted):
         np.testing.assert_array_equal(paths_pairs, dense_pairs)
         assert paths_boundary == dense_boundary
+
+
+def test_loso_calibration_of_several_horizons_equals_one_horizon_at_a_time():
+    # One job fits each fold's maps once for every horizon; that must not change any fold (the generic-null
+    # draws included) against calibrating each horizon on its own, nor the fit on all sequences.
+    data = {seq: (both_storages(seq, seed)[0], route_labels()) for seq, seed in (("a", 1), ("b", 2), ("c", 3))}
+    horizons = {"h3-5": (3, 5), "h5-9": (5, 9)}
+    fit = dict(clip=(-4.0, 4.0), grid_points=128, min_samples=5, min_bandwidth_fraction=0.01)
+    settings = dict(directions=list(DIRECTIONS), labels_config=LABELS, generic_null_max_samples=40, **fit)
+    folds, library = calibrate_loso(data, horizons, rng=np.random.default_rng(7), **settings)
+    assert sorted(folds) == sorted((name, seq) for name in horizons for seq in data)
+    assert sorted(library) == sorted(horizons)
+    for name, horizon in horizons.items():
+        alone, alone_library = calibrate_loso(data, {name: horizon}, rng=np.random.default_rng(7), **settings)
+        for seq in data:
+            fold, reference = folds[name, seq], alone[name, seq]
+            assert fold.calibration_seqs == tuple(s for s in data if s != seq) and fold.horizon == horizon
+            for llr in ("hard_negative_llr", "generic_llr"):
+                np.testing.assert_array_equal(getattr(fold, llr).llr, getattr(reference, llr).llr)
+            np.testing.assert_array_equal(fold.query_maxima, reference.query_maxima)
+            np.testing.assert_array_equal(fold.pair_statistics, reference.pair_statistics)
+        assert library[name].calibration_seqs == ("a", "b", "c")
+        np.testing.assert_array_equal(library[name].query_maxima, alone_library[name].query_maxima)
+    # The horizon changes the query maxima, not the maps.
+    np.testing.assert_array_equal(folds["h3-5", "a"].hard_negative_llr.llr, folds["h5-9", "a"].hard_negative_llr.llr)
+    assert not np.array_equal(folds["h3-5", "a"].query_maxima, folds["h5-9", "a"].query_maxima)
+
+
+def test_a_fold_refuses_maps_fitted_on_other_sequences():
+    files = {seq: both_storages(seq, seed)[0] for seq, seed in (("a", 1), ("b", 2))}
+    samples = {
+        seq: calibration_samples(files[seq], route_labels(), labels_config=LABELS, generic_null_max_samples=40,
+                                 rng=np.random.default_rng(0))
+        for seq in files
+    }  # fmt: skip
+    maps = fit_fold_maps(["a"], samples, clip=(-4.0, 4.0), grid_points=64, min_samples=5, min_bandwidth_fraction=0.01)
+    sequence = calibration_sequence(
+        "b", files["b"], route_labels(), directions=list(DIRECTIONS), horizon=HORIZON, labels_config=LABELS
+    )
+    with pytest.raises(ValueError, match="fitted on"):
+        calibrate_fold("c", [sequence], maps, horizon=HORIZON)
 
 
 def test_a_pair_that_was_not_stored_raises_naming_the_file(tmp_path):

@@ -234,7 +234,7 @@ def test_table_vi_plans_imports_and_no_simulated_bridge(imported):
     # Thresholds from the library: its sequences and the calibration on all of them are part of Table VI's DAG.
     default = validate_config(merged())
     assert counts["simulate_sequence"] == len(default.sequences) + len(default.training_sequences)
-    assert counts["library_calibration_all"] == len(default.descriptors)
+    assert counts["calibration"] == len(default.descriptors)
 
 
 def test_reference_odometry_carries_the_extrinsic(tmp_path):

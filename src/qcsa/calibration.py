@@ -25,6 +25,9 @@ below ``min_bandwidth_fraction`` of the pooled score span (zero variance
 included) is fitted with that bandwidth instead, with a warning. Outside its
 grid the map takes the value at the nearest grid end.
 
+The two maps do not depend on the segment horizon (only the query maxima and
+pair statistics do): :func:`fit_fold_maps` fits them once per held-out
+sequence and :func:`calibrate_fold` turns them into that fold at each horizon.
 :func:`calibrate_all` fits the same file on every evaluation sequence
 (``calibration/{descriptor}/h{n_min}-{n_max}/all.npz``, ``test_seq`` "all"):
 the library calibration the fixed-transfer evaluation carries over.
@@ -323,6 +326,23 @@ class CalibrationSequence:
     classes: np.ndarray  # path_classes(paths, labels)
 
 
+def calibration_samples(
+    score_file: ScoreFile,
+    labels: ReferenceLabels,
+    *,
+    labels_config: LabelsConfig,
+    generic_null_max_samples: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One sequence's (f+, f_HN, generic null) scores, whatever the horizon.
+
+    ``labels_config`` gives the hard-negative cluster gap; the generic null draws
+    at most ``generic_null_max_samples`` scores with ``rng``.
+    """
+    positive, hard_negative = likelihood_samples(score_file, labels, labels_config.hard_negative_min_cluster_gap)
+    return positive, hard_negative, generic_null_samples(score_file, labels, generic_null_max_samples, rng)
+
+
 def calibration_sequence(
     name: str,
     score_file: ScoreFile,
@@ -331,21 +351,13 @@ def calibration_sequence(
     directions: list[int],
     horizon: tuple[int, int],
     labels_config: LabelsConfig,
-    generic_null_max_samples: int,
-    rng: np.random.Generator,
-) -> tuple[CalibrationSequence, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """One sequence's candidate paths with their overlap classes, and its (f+, f_HN, generic null) scores.
-
-    ``labels_config`` gives the hard-negative cluster gap and the overlap rule; the generic null draws at most
-    ``generic_null_max_samples`` scores with ``rng``.
-    """
-    positive, hard_negative = likelihood_samples(score_file, labels, labels_config.hard_negative_min_cluster_gap)
-    generic = generic_null_samples(score_file, labels, generic_null_max_samples, rng)
+) -> CalibrationSequence:
+    """One sequence's candidate paths at ``horizon`` with their overlap classes (``labels_config``'s rule)."""
     paths = segment_paths(score_file.topm_idx, directions, horizon, score_file.exclusion)
     classes = path_classes(
         paths, labels, min_pairs=labels_config.overlap_min_pairs, max_gap=labels_config.overlap_max_gap
     )
-    return CalibrationSequence(name, score_file, labels, paths, classes), (positive, hard_negative, generic)
+    return CalibrationSequence(name, score_file, labels, paths, classes)
 
 
 def fold_summary(fold: FoldCalibration, gamma: float) -> str:
@@ -367,48 +379,68 @@ def segment_statistics(sequence: CalibrationSequence, llr_map: LlrMap) -> tuple[
     return hard_negative_query_maxima(scores, sequence.classes), statistic[best_class == OverlapClass.HARD_NEGATIVE]
 
 
-def calibrate_fold(
-    test_seq: str,
-    calibration: list[CalibrationSequence],
+@dataclass(frozen=True, eq=False)
+class FoldMaps:
+    """The two LLR maps of a fold, fitted on the scores of ``calibration_seqs``: they do not depend on the
+    horizon, so one fit serves every horizon's fold of the same held-out sequence."""
+
+    calibration_seqs: tuple[str, ...]
+    hard_negative: LlrMap
+    generic: LlrMap
+    warnings: tuple[str, ...]
+
+
+def fit_fold_maps(
+    calibration_seqs: list[str],
     samples: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
     *,
-    horizon: tuple[int, int],
     clip: tuple[float, float],
     grid_points: int,
     min_samples: int,
     min_bandwidth_fraction: float,
-) -> FoldCalibration:
-    """The fold of ``test_seq`` from the other sequences.
-
-    ``samples`` maps each calibration sequence to its (f+ scores, f_HN scores,
-    generic null scores).
-    """
-    names = [sequence.name for sequence in calibration]
-    if test_seq in names:
-        raise ValueError(f"fold {test_seq}: the test sequence must not calibrate itself")
-    if not calibration:
-        raise ValueError(f"fold {test_seq}: no calibration sequences (LOSO needs at least two sequences)")
-    positive, hard_negative, generic = (np.concatenate([samples[name][k] for name in names]) for k in range(3))
+) -> FoldMaps:
+    """QCSA's map (f+ vs f_HN) and Stage 1's (f+ vs the generic null) on the pooled samples of the named
+    sequences (``samples`` maps each to its (f+, f_HN, generic null) scores, :func:`calibration_samples`)."""
+    if not calibration_seqs:
+        raise ValueError("no calibration sequences (LOSO needs at least two sequences)")
+    pooled = (np.concatenate([samples[name][k] for name in calibration_seqs]) for k in range(3))
+    positive, hard_negative, generic = pooled
     fit = dict(
         clip=clip, grid_points=grid_points, min_samples=min_samples, min_bandwidth_fraction=min_bandwidth_fraction
     )
     hn_map, hn_warnings = fit_llr_map(positive, hard_negative, **fit)
     generic_map, generic_warnings = fit_llr_map(positive, generic, **fit)
+    warnings = [f"hard-negative map: {w}" for w in hn_warnings] + [f"generic map: {w}" for w in generic_warnings]
+    return FoldMaps(tuple(calibration_seqs), hn_map, generic_map, tuple(warnings))
+
+
+def calibrate_fold(
+    test_seq: str, calibration: list[CalibrationSequence], maps: FoldMaps, *, horizon: tuple[int, int]
+) -> FoldCalibration:
+    """The fold of ``test_seq`` at ``horizon``: ``maps`` fitted on the ``calibration`` sequences (their paths
+    at that horizon), and the hard-negative query maxima and pair statistics under QCSA's map."""
+    names = tuple(sequence.name for sequence in calibration)
+    if test_seq in names:
+        raise ValueError(f"fold {test_seq}: the test sequence must not calibrate itself")
+    if not calibration:
+        raise ValueError(f"fold {test_seq}: no calibration sequences (LOSO needs at least two sequences)")
+    if names != maps.calibration_seqs:
+        raise ValueError(f"fold {test_seq}: the maps were fitted on {maps.calibration_seqs}, not on {names}")
     maxima, statistics = [], []
     for sequence in calibration:
-        seq_maxima, seq_statistics = segment_statistics(sequence, hn_map)
+        seq_maxima, seq_statistics = segment_statistics(sequence, maps.hard_negative)
         maxima.append(seq_maxima)
         statistics.append(seq_statistics)
     query_maxima = np.sort(np.concatenate(maxima))
-    warnings = [f"hard-negative map: {w}" for w in hn_warnings] + [f"generic map: {w}" for w in generic_warnings]
+    warnings = list(maps.warnings)
     if len(query_maxima) == 0:
         warnings.append("no calibration query has a clear hard-negative segment: no query will trigger")
     return FoldCalibration(
         test_seq=test_seq,
-        calibration_seqs=tuple(names),
+        calibration_seqs=names,
         horizon=(int(horizon[0]), int(horizon[1])),
-        hard_negative_llr=hn_map,
-        generic_llr=generic_map,
+        hard_negative_llr=maps.hard_negative,
+        generic_llr=maps.generic,
         query_maxima=query_maxima,
         pair_statistics=np.sort(np.concatenate(statistics)),
         warnings=tuple(warnings),
@@ -420,10 +452,50 @@ ALL_SEQUENCES = "all"
 
 
 def calibrate_all(
-    calibration: list[CalibrationSequence],
-    samples: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
-    **fit,
+    calibration: list[CalibrationSequence], maps: FoldMaps, *, horizon: tuple[int, int]
 ) -> FoldCalibration:
-    """:func:`calibrate_fold` on every sequence of ``calibration`` (``test_seq`` :data:`ALL_SEQUENCES`);
-    ``fit`` are its keyword arguments (horizon, clip, grid and KDE settings)."""
-    return calibrate_fold(ALL_SEQUENCES, calibration, samples, **fit)
+    """:func:`calibrate_fold` on every sequence of ``calibration`` (``test_seq`` :data:`ALL_SEQUENCES`)."""
+    return calibrate_fold(ALL_SEQUENCES, calibration, maps, horizon=horizon)
+
+
+def calibrate_loso(
+    data: dict[str, tuple[ScoreFile, ReferenceLabels]],
+    horizons: dict[str, tuple[int, int]],
+    *,
+    directions: list[int],
+    labels_config: LabelsConfig,
+    generic_null_max_samples: int,
+    rng: np.random.Generator,
+    **fit,
+) -> tuple[dict[tuple[str, str], FoldCalibration], dict[str, FoldCalibration]]:
+    """Every LOSO fold of one descriptor at every named horizon, ``{(horizon name, test_seq): fold}``, and the
+    calibration on all sequences per horizon, ``{horizon name: calibration}``.
+
+    ``data`` maps each evaluation sequence, in calibration order (the order of the generic-null draws with
+    ``rng``), to its score file and labels; ``fit`` are :func:`fit_fold_maps`'s KDE settings. Each fold's
+    maps are fitted once and serve every horizon.
+    """
+    samples = {
+        seq: calibration_samples(
+            score_file, labels, labels_config=labels_config, generic_null_max_samples=generic_null_max_samples, rng=rng
+        )
+        for seq, (score_file, labels) in data.items()
+    }
+    paths = {
+        (name, seq): calibration_sequence(
+            seq, *data[seq], directions=directions, horizon=horizon, labels_config=labels_config
+        )
+        for name, horizon in horizons.items()
+        for seq in data
+    }
+    folds, library = {}, {}
+    for test_seq in [*data, ALL_SEQUENCES]:
+        others = [seq for seq in data if seq != test_seq]
+        maps = fit_fold_maps(others, samples, **fit)
+        for name, horizon in horizons.items():
+            fold = calibrate_fold(test_seq, [paths[name, seq] for seq in others], maps, horizon=horizon)
+            if test_seq == ALL_SEQUENCES:
+                library[name] = fold
+            else:
+                folds[name, test_seq] = fold
+    return folds, library

@@ -1,9 +1,10 @@
 # Fixed-transfer validation, evaluation (paper Sec. V-E, Table VI `helipr_fixed`; qcsa.transfer_evaluation): the
-# library calibration fitted on all evaluation sequences, the transfer sequences' descriptors (the library's
-# extraction, parameters and weights), cross-sequence scores, QCSA's gate requests, the gate, the five policies'
-# counts and the table. Every threshold is the library's (qcsa, llr_tests, gate, calibration/.../all.npz); of
-# `transfer:` only evaluation.segment_steps is read. Needs common.smk, calibration.smk (CALIBRATION_KEYS),
-# descriptors.smk (EXTRACT_CODE, SCORE_CODE) and transfer_data.smk; included only when `transfer:` is set.
+# transfer sequences' descriptors (the library's extraction, parameters and weights), cross-sequence scores,
+# QCSA's gate requests, the gate, the five policies' counts and the table, with the library calibration fitted on
+# all evaluation sequences (calibration.smk's `calibration` job writes it beside the LOSO folds). Every threshold
+# is the library's (qcsa, llr_tests, gate, calibration/.../all.npz); of `transfer:` only evaluation.segment_steps
+# is read. Needs common.smk, calibration.smk, descriptors.smk (EXTRACT_CODE, SCORE_CODE) and transfer_data.smk;
+# included only when `transfer:` is set.
 
 # The library calibration every transfer job reads: fitted on all evaluation sequences at the main horizon.
 LIBRARY_CALIBRATION = f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/all.npz"
@@ -13,34 +14,6 @@ TRANSFER_QCSA = qcsa_settings("delta", "horizon", "directions", "representatives
 # override within that range reruns no transfer proposal or gate job.
 TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": LOOSEST_DELTA}
 TRANSFER_EVALUATION = config["transfer"]["evaluation"]
-
-
-rule library_calibration_all:
-    """The LLR maps and hard-negative query maxima of one descriptor fitted on every library evaluation sequence."""
-    input:
-        # Sequence order is params.sequences for both lists (as the LOSO calibration rule).
-        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
-        labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
-    output:
-        f"{RESULTS}/calibration/{{descriptor}}/{{horizon}}/all.npz",
-    log:
-        f"{LOGS}/library_calibration_all/{{descriptor}}/{{horizon}}.log",
-    benchmark:
-        f"{BENCHMARKS}/library_calibration_all/{{descriptor}}/{{horizon}}.tsv"
-    conda:
-        "../envs/qcsa.yaml"
-    threads: 1
-    resources:
-        mem_mb=score_files_mem_mb,
-        runtime=10,
-    params:
-        sequences=SEQUENCES,
-        qcsa=lambda wc: qcsa_settings(*CALIBRATION_KEYS, horizon=HORIZONS[wc.horizon]),
-        llr_tests=config["llr_tests"],
-        labels=config["labels"],
-        code=code("transfer_calibration.py"),
-    script:
-        "../scripts/transfer_calibration.py"
 
 
 rule transfer_descriptors:
