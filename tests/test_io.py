@@ -5,7 +5,7 @@ import pytest
 from qcsa.io.errors import SequenceFormatError
 from qcsa.io.keyframes import select_keyframes
 from qcsa.io.reader import Frame, SequenceReader, import_sequence
-from qcsa.io.scans import PointCloudWriter, RangeImageWriter, open_scans
+from qcsa.io.scans import PointCloudWriter, RangeImageWriter, beam_directions, open_scans, points_from_range_image
 from qcsa.io.sequence import keyframe_table, load_sequence, read_keyframes, write_keyframes
 from qcsa.poses import yaw_to_quaternion
 
@@ -77,6 +77,20 @@ def test_range_images_are_lossless_to_a_millimetre(tmp_path):
     np.testing.assert_allclose(scans.load(2)[5 * 16 + 7], expected, atol=1e-3)
     with pytest.raises(IndexError):
         scans.load(3)
+
+
+def test_points_of_a_range_image_are_the_beam_directions_times_the_ranges_bit_for_bit():
+    # Reference: the (H, W, 3) unit directions indexed with the return mask, times the float32 ranges in float64.
+    rng = np.random.default_rng(3)
+    elevation, azimuth = np.deg2rad(np.linspace(-22.5, 22.5, 16)), np.linspace(-np.pi, np.pi, 90, endpoint=False)
+    ranges = (rng.uniform(0.3, 50.0, (16, 90)) * (rng.random((16, 90)) > 0.3)).astype(np.float32)
+    valid = ranges > 0
+    reference = (beam_directions(elevation, azimuth)[valid] * ranges[valid][:, None]).astype(np.float32)
+    points = points_from_range_image(ranges, elevation, azimuth)
+    assert points.dtype == np.float32 and points.shape == (valid.sum(), 3)
+    np.testing.assert_array_equal(points, reference)
+    np.testing.assert_allclose(np.linalg.norm(points, axis=1), ranges[valid], rtol=1e-6)
+    assert points_from_range_image(np.zeros((16, 90), np.float32), elevation, azimuth).shape == (0, 3)
 
 
 def test_range_image_store_rejects_bad_shapes(tmp_path):
