@@ -1,13 +1,17 @@
 """Score file and top-M retrieval of one descriptor: within a sequence (dense matrices, or with "paths" storage
 only the pairs later stages read) with SeqSLAM's matches on the same scores, or queries of one sequence against
-the keyframes of another (cross-sequence, always dense), and the time the scoring took."""
+the keyframes of another (cross-sequence, always dense), and the time the scoring took.
+
+Families that score with torch (the FFT correlations of the handcrafted ones) import it themselves; torch then
+takes its thread count from OMP_NUM_THREADS, which Snakemake sets to the rule's threads. The learned families
+score with numpy, so their jobs do not import torch at all (about 2 s of each job's start).
+"""
 
 import json
 import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.admission.seqslam import SeqSlamSearch, seqslam_proposals
@@ -18,7 +22,6 @@ from qcsa.scores import ScoreFile, cross_score_matrix, paths_score_file, resolve
 from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
-torch.set_num_threads(snakemake.threads)
 params, wildcards = snakemake.params, snakemake.wildcards
 descriptor = build_descriptor(params.entry["kind"], params.entry["params"])
 m = params.retrieval["top_m"]
