@@ -434,7 +434,6 @@ descriptors:
       # Scans per forward pass in the extraction.
       batch_size: 16
       # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
-      # 2: its dense network uses both cores (extraction 1.9x faster than on one thread, benchmarks/README.md).
       threads: 2
       # Training when weights is null (released: KITTI 03-09, Adam 5e-6, 100 epochs on a GPU; here a fixed CPU budget).
       training:
@@ -472,8 +471,7 @@ descriptors:
       # Scans per forward pass in the extraction.
       batch_size: 4
       # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
-      # 1: on two threads its extraction used 1.2-1.35 cores, so -j2 runs two one-thread jobs side by side instead.
-      threads: 1
+      threads: 2
       # Training when weights is null (released: scene quadruplet + point contrastive loss, Adam 1e-3, 50 epochs).
       training:
         # Optimiser steps: the fixed training budget (one step = one quadruplet tuple).
@@ -518,8 +516,7 @@ descriptors:
       # Scans per forward pass in the extraction.
       batch_size: 16
       # torch threads of the extraction and training jobs (their rules' threads; Snakemake caps them at --cores).
-      # 1: on two threads its extraction used 1.2-1.35 cores, so -j2 runs two one-thread jobs side by side instead.
-      threads: 1
+      threads: 2
       # Training when weights is null (released: truncated smooth AP, batches of 2048, Adam 1e-3, 400 epochs).
       training:
         # Optimiser steps: the fixed training budget (one step = one batch of places).

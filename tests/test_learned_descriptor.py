@@ -34,9 +34,7 @@ def test_the_three_families_are_registered_learned_and_configured():
         descriptor = build_descriptor(name, default_params(name))
         shipped = {"minkloc3d_v2": "weights/minkloc3d_v2.pt", "overlap_transformer": "weights/overlap_transformer.pt"}
         shipped = shipped.get(name)  # the default loads the shipped file
-        assert descriptor.weights == shipped
-        # Only the dense OverlapTransformer gains from a second thread (config.yaml); the sparse ones run on one.
-        assert descriptor.threads == (2 if name == "overlap_transformer" else 1)
+        assert descriptor.weights == shipped and descriptor.threads == 2
     assert BUILTINS["overlap_transformer"].metric == "euclidean"
     assert BUILTINS["logg3d_net"].metric == "cosine"
     assert BUILTINS["minkloc3d_v2"].metric == "cosine"  # the similarity its smooth-AP loss ranks by
