@@ -5,7 +5,10 @@ path component names the rule's benchmark folder (``gate/ring_pp/lib01.tsv`` is
 a ``gate`` job; a top-level ``runtime_table.tsv`` is the rule of that name; see
 the ``benchmark:`` paths in workflow/rules/). Per rule: jobs, the sum of their
 wall seconds ``s``, its share of the sum over all rules, mean, the longest job
-and the summed ``cpu_time``; sorted by total. Only rules with a ``benchmark:``
+and the summed ``cpu_time``; sorted by total. ``cpu_time`` is Snakemake's sampled
+process CPU and under-counts jobs that compute in worker threads (a LoGG3D-Net
+extraction on one worker thread: 12 s recorded for 29 s of measured batch time), so
+read it as a lower bound, never as a parallel efficiency. Only rules with a ``benchmark:``
 record are counted, and ``s`` sums job times (with ``-j2`` two jobs overlap), so
 the span from the earliest job start (file time - s) to the last job end is
 printed as well: the run's wall time if the records come from a single run.
