@@ -11,7 +11,9 @@ one of its extraction at that commit (scipy's cKDTree for the neighbours), both
 kept here only, to measure the speed-up in the same run; each such row also
 prints the current code's CPU speed-up over it and the largest absolute and
 relative difference between the two descriptors (0 = bit-identical). CPU time
-is the steadier measure on a busy machine.
+is the steadier measure on a busy machine. Last, the loading of a range-image
+scan into points (what every extraction, gate and training job does per scan)
+against the former masked (H, W, 3) direction array, with the same columns.
 
     .venv/bin/python benchmarks/bench_extraction.py [--sequence DIR] [--scans 20] [--repeats 2]
 """
@@ -33,7 +35,7 @@ from qcsa.descriptors.base import as_points
 from qcsa.descriptors.ndt_map_code import MIN_EIGENVALUE_RATIO, NdtMapCode
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.descriptors.ring_pp import RingPP, neighbourhood_features
-from qcsa.io.scans import open_scans
+from qcsa.io.scans import RangeImageScans, beam_directions, open_scans
 
 ROOT = Path(__file__).resolve().parents[1]
 FAMILIES = ("scan_context_pp", "lidar_iris", "ring_pp", "ndt_map_code")
@@ -228,6 +230,33 @@ def main() -> None:
                     f"{former_cpu / cpu:>8.1f}x{absolute:>12.2e}{relative:>10.1e}"
                 )
             print(f"{name:<16}{label:<8}{wall:>13.1f}{cpu:>13.1f}{target:>8}")
+    if (args.sequence / "scans" / "ranges.npy").is_file():
+        print_scan_loading(RangeImageScans(args.sequence / "scans"), args.repeats)
+
+
+def former_load(store: RangeImageScans, k: int) -> np.ndarray:
+    """Scan k as points the former way: the (H, W, 3) beam directions indexed with the return mask."""
+    ranges = store.load_range_image(k)
+    valid = ranges > 0
+    return (beam_directions(store.elevation, store.azimuth)[valid] * ranges[valid][:, None]).astype(np.float32)
+
+
+def print_scan_loading(store: RangeImageScans, repeats: int) -> None:
+    """Best-of-``repeats`` wall/CPU ms per scan of loading every scan of ``store``, former vs current code."""
+    timings = {}
+    for label, load in (("before", lambda k: former_load(store, k)), ("now", store.load)):
+        wall, cpu = np.inf, np.inf
+        for _ in range(repeats):
+            start_wall, start_cpu = time.perf_counter(), time.process_time()
+            points = [load(k) for k in range(len(store))]
+            wall = min(wall, 1000.0 * (time.perf_counter() - start_wall) / len(store))
+            cpu = min(cpu, 1000.0 * (time.process_time() - start_cpu) / len(store))
+        timings[label] = wall, cpu, points
+    (_, former_cpu, former), (wall, cpu, current) = timings["before"], timings["now"]
+    identical = all(np.array_equal(a, b) for a, b in zip(current, former, strict=True))
+    print(f"{'scan loading':<16}{'before':<8}{timings['before'][0]:>13.2f}{former_cpu:>13.2f}{'':>8}"
+          f"{former_cpu / cpu:>8.1f}x{'bit-identical' if identical else 'DIFFERENT':>22}  ({len(store)} scans)")  # fmt: skip
+    print(f"{'scan loading':<16}{'now':<8}{wall:>13.2f}{cpu:>13.2f}")
 
 
 def differences(descriptors: np.ndarray, former: np.ndarray) -> tuple[float, float]:
