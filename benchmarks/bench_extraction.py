@@ -254,8 +254,9 @@ def print_scan_loading(store: RangeImageScans, repeats: int) -> None:
         timings[label] = wall, cpu, points
     (_, former_cpu, former), (wall, cpu, current) = timings["before"], timings["now"]
     identical = all(np.array_equal(a, b) for a, b in zip(current, former, strict=True))
+    verdict = "bit-identical" if identical else "DIFFERENT"
     print(f"{'scan loading':<16}{'before':<8}{timings['before'][0]:>13.2f}{former_cpu:>13.2f}{'':>8}"
-          f"{former_cpu / cpu:>8.1f}x{'bit-identical' if identical else 'DIFFERENT':>22}  ({len(store)} scans)")  # fmt: skip
+          f"{former_cpu / cpu:>8.1f}x{verdict:>22}  ({len(store)} scans)")  # fmt: skip
     print(f"{'scan loading':<16}{'now':<8}{wall:>13.2f}{cpu:>13.2f}")
 
 
