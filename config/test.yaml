@@ -19,9 +19,10 @@ simulation:
     t01: {seed: 12, length_m: 60.0}
     t02: {seed: 15, length_m: 70.0}
     tt01: {seed: 13, length_m: 30.0}
-# Three of the seven families end to end (one learned, trained here; the aliasing descriptor): every rule runs,
-# with 129 jobs instead of 227. Each family has its own unit tests (tests/test_descriptors_*, test_learned_*).
-run_descriptors: [scan_context_pp, lidar_iris, minkloc3d_v2]
+# Two of the seven families end to end (the aliasing descriptor, handcrafted, and one learned family trained
+# here): every rule runs, with 101 jobs (three families: 123). Each family has its own unit tests
+# (tests/test_descriptors_*, test_learned_*).
+run_descriptors: [scan_context_pp, minkloc3d_v2]
 # The learned families on tiny inputs with a 2-step training budget (weights: null, also for a family whose
 # default loads a shipped checkpoint: the tests exercise the in-pipeline training).
 descriptors:

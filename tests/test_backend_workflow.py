@@ -120,8 +120,8 @@ def test_backend_writes_tables_figures_and_metrics(runs):
         assert r"\toprule" in (results / "paper_tables" / f"{name}.tex").read_text()
     for seq in SEQUENCES:
         assert (results / "figures" / "trajectories" / "top1" / f"{seq}.png").stat().st_size > 10_000
-    factors = FactorSet.load(results / "factors" / "top1_gate_off" / "lidar_iris.parquet")
-    proposals = read_proposals(results / "proposals" / "top1" / "lidar_iris.parquet")
+    factors = FactorSet.load(results / "factors" / "top1_gate_off" / f"{DESCRIPTORS[-1]}.parquet")
+    proposals = read_proposals(results / "proposals" / "top1" / f"{DESCRIPTORS[-1]}.parquet")
     assert len(factors.factors) == len(proposals)  # gate off: every Top1 proposal is a factor
     assert "Nothing to be done" in before["nothing_to_do"].stdout + before["nothing_to_do"].stderr
 

@@ -115,7 +115,7 @@ def dry_run(workdir, *config):
         "--snakefile", str(ROOT / "Snakefile"),
         "--directory", str(workdir),
         "--configfile", str(ROOT / "config" / "test.yaml"),
-        # config/test.yaml runs three families end to end; this target needs OverlapTransformer.
+        # config/test.yaml runs two families end to end; this target needs OverlapTransformer.
         "--config", "run_descriptors=[scan_context_pp, overlap_transformer]", *config,
         "--", "results/library_test/descriptors/overlap_transformer/t01.npy",
     ]  # fmt: skip
