@@ -31,6 +31,7 @@ sequence and :func:`calibrate_fold` turns them into that fold at each horizon.
 :func:`calibrate_all` fits the same file on every evaluation sequence
 (``calibration/{descriptor}/h{n_min}-{n_max}/all.npz``, ``test_seq`` "all"):
 the library calibration the fixed-transfer evaluation carries over.
+:func:`calibrate_loso` does all of it for one descriptor (the ``calibration`` job).
 """
 
 from __future__ import annotations
