@@ -248,14 +248,15 @@ def print_scan_loading(store: RangeImageScans, repeats: int) -> None:
         wall, cpu = np.inf, np.inf
         for _ in range(repeats):
             start_wall, start_cpu = time.perf_counter(), time.process_time()
-            points = [load(k) for k in range(len(store))]
+            for k in range(len(store)):
+                load(k)
             wall = min(wall, 1000.0 * (time.perf_counter() - start_wall) / len(store))
             cpu = min(cpu, 1000.0 * (time.process_time() - start_cpu) / len(store))
-        timings[label] = wall, cpu, points
-    (_, former_cpu, former), (wall, cpu, current) = timings["before"], timings["now"]
-    identical = all(np.array_equal(a, b) for a, b in zip(current, former, strict=True))
+        timings[label] = wall, cpu
+    (former_wall, former_cpu), (wall, cpu) = timings["before"], timings["now"]
+    identical = all(np.array_equal(store.load(k), former_load(store, k)) for k in range(len(store)))
     verdict = "bit-identical" if identical else "DIFFERENT"
-    print(f"{'scan loading':<16}{'before':<8}{timings['before'][0]:>13.2f}{former_cpu:>13.2f}{'':>8}"
+    print(f"{'scan loading':<16}{'before':<8}{former_wall:>13.2f}{former_cpu:>13.2f}{'':>8}"
           f"{former_cpu / cpu:>8.1f}x{verdict:>22}  ({len(store)} scans)")  # fmt: skip
     print(f"{'scan loading':<16}{'now':<8}{wall:>13.2f}{cpu:>13.2f}")
 

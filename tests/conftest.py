@@ -56,16 +56,12 @@ def pytest_collection_modifyitems(items):
     form one unit (the run is made once per session), every other module is a unit of its own (its module-scoped
     fixtures are built once). The shared run comes first and the other end-to-end (``workflow``) modules next, so
     the longest pieces of work start while the short unit tests fill the other worker."""
+    def shares_the_run(item) -> bool:
+        return "finished_workflow" in getattr(item, "fixturenames", ())
+
     for item in items:
-        shared = "finished_workflow" in getattr(item, "fixturenames", ())
-        item.add_marker(pytest.mark.xdist_group("finished_workflow" if shared else item.module.__name__))
-    items.sort(
-        key=lambda item: 0
-        if "finished_workflow" in getattr(item, "fixturenames", ())
-        else 1
-        if item.get_closest_marker("workflow")
-        else 2
-    )
+        item.add_marker(pytest.mark.xdist_group("finished_workflow" if shares_the_run(item) else item.module.__name__))
+    items.sort(key=lambda item: (not shares_the_run(item), item.get_closest_marker("workflow") is None))
 
 
 def copy_workdir(source: Path, destination: Path) -> Path:

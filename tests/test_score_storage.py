@@ -13,6 +13,8 @@ from qcsa.calibration import (
     calibration_samples,
     calibration_sequence,
     fit_fold_maps,
+    fit_llr_map,
+    likelihood_samples,
 )
 from qcsa.config import ConfigError, LabelsConfig, LlrTestConfig, SeqSlamConfig, validate_config
 from qcsa.descriptors.scan_context_pp import ScanContextPP
@@ -191,6 +193,10 @@ def test_loso_calibration_of_several_horizons_equals_one_horizon_at_a_time():
             np.testing.assert_array_equal(fold.pair_statistics, reference.pair_statistics)
         assert library[name].calibration_seqs == ("a", "b", "c")
         np.testing.assert_array_equal(library[name].query_maxima, alone_library[name].query_maxima)
+    # QCSA's map of a fold is the KDE fit on the pooled f+ / f_HN scores of the other sequences only.
+    pooled = {seq: likelihood_samples(*data[seq], LABELS.hard_negative_min_cluster_gap) for seq in data}
+    reference_map, _ = fit_llr_map(*(np.concatenate([pooled[s][k] for s in ("b", "c")]) for k in (0, 1)), **fit)
+    np.testing.assert_array_equal(folds["h5-9", "a"].hard_negative_llr.llr, reference_map.llr)
     # The horizon changes the query maxima, not the maps.
     np.testing.assert_array_equal(folds["h3-5", "a"].hard_negative_llr.llr, folds["h5-9", "a"].hard_negative_llr.llr)
     assert not np.array_equal(folds["h3-5", "a"].query_maxima, folds["h5-9", "a"].query_maxima)
