@@ -21,6 +21,19 @@ def test_dependencies_follow_imports_transitively(tmp_path):
     assert "config.py" not in files
 
 
+def test_imports_inside_functions_and_blocks_count(tmp_path):
+    script = tmp_path / "script.py"
+    script.write_text(
+        "import numpy\n"
+        "def f():\n    from qcsa.poses import se2_relative\n"
+        "try:\n    pass\nexcept ImportError:\n    import qcsa.segments\n"
+        "if True:\n    x = [1 for _ in ()]\nelse:\n    from qcsa import metrics\n"
+        "class C:\n    def g(self):\n        with open('x'):\n            import qcsa.scores\n"
+    )
+    files = {p.relative_to(PACKAGE_DIR).as_posix() for p in dependency_files(script)}
+    assert {"poses.py", "segments.py", "metrics.py", "scores.py"} <= files
+
+
 @pytest.mark.parametrize("module", READER_MODULES)
 def test_only_the_reader_scripts_depend_on_a_reader_module(module):
     reader = PACKAGE_DIR / module

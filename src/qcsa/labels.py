@@ -46,8 +46,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from qcsa.config import LabelsConfig
 from qcsa.io.atomic import atomic_write
@@ -176,6 +174,10 @@ def reference_segments(pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         source.append(found)
         target.append(order[position[found]])
     source, target = np.concatenate(source), np.concatenate(target)
+    # scipy.sparse is imported here, not at the top: it adds ~0.1 s to the start of every job that imports labels.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     graph = coo_matrix((np.ones(len(source), dtype=np.int8), (source, target)), shape=(len(key), len(key)))
     n_segments, component = connected_components(graph, directed=False)
     first_key = np.full(n_segments, np.iinfo(np.int64).max)

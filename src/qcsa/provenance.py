@@ -28,8 +28,10 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 UNTRACKED = {PACKAGE_DIR / "config.py"}
 
 
+@functools.cache
 def _module_file(module: str) -> Path | None:
-    """Source file of a ``qcsa`` module name, or None if it is not one."""
+    """Source file of a ``qcsa`` module name, or None if it is not one (looked up once per process: hashing
+    the fifty-odd scripts at Snakefile parsing asks for the same names about 30,000 times)."""
     parts = module.split(".")
     if parts[0] != PACKAGE:
         return None
@@ -56,13 +58,12 @@ def _imports(path: Path) -> frozenset[str]:
 @functools.cache
 def _parsed_imports(path: Path, mtime_ns: int, size: int) -> frozenset[str]:
     """:func:`_imports` of one version of the file (its modification time and size key the cache)."""
-    tree = ast.parse(path.read_text(), filename=str(path))
     package = _module_name(path) if path.name == "__init__.py" else _module_name(path).rpartition(".")[0]
     names: set[str] = set()
-    for node in ast.walk(tree):
+    for node in _import_statements(path):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
+        else:
             if node.level:
                 base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
                 module = f"{base}.{node.module}" if node.module else base
@@ -73,6 +74,24 @@ def _parsed_imports(path: Path, mtime_ns: int, size: int) -> frozenset[str]:
     return frozenset(names)
 
 
+def _import_statements(path: Path) -> list[ast.Import | ast.ImportFrom]:
+    """Every import statement of a source file, at any depth (in functions, classes, ``if`` and ``try`` blocks).
+
+    Walks statement bodies only: an import is always a statement, and skipping the expressions makes this
+    several times faster than ``ast.walk``.
+    """
+    found, pending = [], [ast.parse(path.read_text(), filename=str(path))]
+    while pending:
+        node = pending.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            found.append(node)
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            block = getattr(node, field, None)
+            if isinstance(block, list):
+                pending.extend(block)
+    return found
+
+
 def _with_parents(module: str) -> list[str]:
     parts = module.split(".")
     return [".".join(parts[:i]) for i in range(1, len(parts) + 1)]
@@ -80,10 +99,8 @@ def _with_parents(module: str) -> list[str]:
 
 def dependency_files(script: str | Path) -> list[Path]:
     """Package source files a script needs, following imports inside ``qcsa``."""
-    script = Path(script)
-    tree = ast.parse(script.read_text(), filename=str(script))
     pending: list[str] = []
-    for node in ast.walk(tree):
+    for node in _import_statements(Path(script)):
         if isinstance(node, ast.Import):
             pending.extend(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
