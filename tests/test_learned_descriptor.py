@@ -1,6 +1,8 @@
 """The learned-descriptor wrappers: registry entries, strict checkpoint loading, batched extraction, distances."""
 
 import hashlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from qcsa.config import ConfigError, validate_config
 from qcsa.descriptors.learned.checkpoints import WeightsError, load_strict, read_checkpoint, save_trained
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import BUILTINS, build_descriptor
+from tests.conftest import ROOT
 from tests.synthetic_scans import default_params, pillars
 
 FAMILIES = ("overlap_transformer", "logg3d_net", "minkloc3d_v2")
@@ -128,3 +131,22 @@ def test_null_weights_without_training_sequences_fail_config_validation(default_
         default_config["simulation"]["routes"].pop(route)
     with pytest.raises(ConfigError, match=r"weights: null.*training_sequences.*empty"):
         validate_config(default_config)
+
+
+def test_scoring_a_learned_family_does_not_import_torch():
+    """A score job builds the family from its config entry and calls ``distances`` (numpy): importing torch
+    there (~2 s) would be paid by every score job of the family."""
+    program = "\n".join(
+        [
+            "import sys, numpy as np, yaml",
+            "from qcsa.descriptors.registry import build_descriptor",
+            f"entries = yaml.safe_load(open({str(ROOT / 'config' / 'config.yaml')!r}))['descriptors']",
+            f"for family in {FAMILIES!r}:",
+            "    descriptor = build_descriptor(entries[family]['kind'], entries[family]['params'])",
+            "    stack = np.random.default_rng(0).normal(size=(4, 256)).astype(np.float32)  # 256-D, all three",
+            "    assert descriptor.distances(stack, stack)[0].shape == (4, 4)",
+            "print('torch' in sys.modules)",
+        ]
+    )
+    result = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert result.stdout.strip() == "False"

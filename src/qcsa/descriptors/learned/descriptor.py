@@ -206,15 +206,11 @@ class OverlapTransformer(LearnedDescriptor):
         threads: PositiveInt,
         training: TripletTraining,
     ):
-        from qcsa.descriptors.learned.overlap_transformer import collapsed_height
-
+        # The network checks ``height`` when it is built (extraction, training): a score job, which builds the
+        # descriptor only for its distances, then never imports torch (about 2 s of its start).
         super().__init__(weights=weights, batch_size=batch_size, threads=threads, training=training)
         if not fov_down_deg < fov_up_deg:
             raise ValueError(f"fov_down_deg ({fov_down_deg}) must be below fov_up_deg ({fov_up_deg})")
-        if collapsed_height(height) != 1:
-            raise ValueError(
-                f"height {height}: the conv stack must reduce the rows to one (64, as released, and 32 do)"
-            )
         self.projection = dict(
             height=height, width=width, fov_up_deg=fov_up_deg, fov_down_deg=fov_down_deg,
             max_range_m=max_range_m, range_unit_m=range_unit_m,
