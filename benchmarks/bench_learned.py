@@ -18,7 +18,15 @@ ms/scan is wall time (preparing the inputs + the network) over the scans after
 a warm-up batch; ScanContext++'s ``compute_all`` on the same scans is the
 reference. ``--load`` runs that many CPU-bound processes beside the timings.
 
+``--logg3d-voxels`` then times LoGG3D-Net's extraction (``after``, 1 and 2
+threads) at each voxel size on the first ``--voxel-scans`` scans, with the
+voxels per scan and the extraction time that size would cost the default
+``all`` (ms/scan x the keyframes of the library and bridge sequences, on two
+threads): the figures behind the family's voxel size (config/config.yaml;
+the release's is 0.10 m).
+
     .venv/bin/python benchmarks/bench_learned.py [--sequence DIR] [--scans 48] [--families logg3d_net ...] [--load 1]
+        [--logg3d-voxels 0.1 0.2 0.3 0.5 --voxel-scans 8 --keyframes 2879]
 """
 
 from __future__ import annotations
@@ -68,12 +76,29 @@ def spin(seconds: float) -> None:
         pass
 
 
+def print_logg3d_voxels(entry: dict, scans: list[np.ndarray], voxels: list[float], keyframes: int) -> None:
+    """LoGG3D-Net's voxels per scan and extraction ms/scan (1 and 2 threads) at each voxel size (m)."""
+    print(f"\nLoGG3D-Net voxel size, {len(scans)} scans; 'all' = ms/scan on 2 threads x {keyframes} keyframes")
+    print(f"{'voxel m':>8}{'voxels/scan':>13}{'ms/scan 1':>11}{'ms/scan 2':>11}{'all min':>9}")
+    for voxel in voxels:
+        descriptor = build_descriptor(entry["kind"], entry["params"] | {"voxel_m": voxel})
+        descriptor.initialise(0)
+        descriptor.extract(scans[: descriptor.batch_size], 1)  # warm-up
+        voxel_counts = [len(descriptor.prepare(points).coords) for points in scans]
+        ms = {t: wall_ms(lambda s, t=t: descriptor.extract(s, t)[0], scans)[1] for t in (1, 2)}
+        print(f"{voxel:>8.2f}{np.mean(voxel_counts):>13.0f}{ms[1]:>11.1f}{ms[2]:>11.1f}"
+              f"{ms[2] * keyframes / 60000.0:>9.1f}")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sequence", type=Path, default=ROOT / "results" / "library_sim" / "sequences" / "lib01")
     parser.add_argument("--scans", type=int, default=48, help="keyframe scans timed per family")
     parser.add_argument("--families", nargs="*", help="learned descriptor names of config/config.yaml (default: all)")
     parser.add_argument("--load", type=int, default=0, help="CPU-bound processes running beside the timings")
+    parser.add_argument("--logg3d-voxels", type=float, nargs="*", default=[], help="LoGG3D-Net voxel sizes, m")
+    parser.add_argument("--voxel-scans", type=int, default=8, help="scans timed per voxel size")
+    parser.add_argument("--keyframes", type=int, default=2879, help="library + bridge keyframes of the default all (2879)")
     args = parser.parse_args()
     entries = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"]
     sequence = load_sequence(args.sequence)
@@ -101,6 +126,8 @@ def main() -> None:
             print(f"{name:<22}{descriptor.batch_size:>6}{before[1][1]:>10.1f}{before[2][1]:>10.1f}"
                   f"{after[1][1]:>9.1f}{after[2][1]:>9.1f}{after[2][1] / before[2][1]:>20.2f}"
                   f"{after[descriptor.threads][1] / reference_ms:>18.1f}   {same_before}, {same_after}")
+        if args.logg3d_voxels:
+            print_logg3d_voxels(entries["logg3d_net"], scans[: args.voxel_scans], args.logg3d_voxels, args.keyframes)
     finally:
         for hog in hogs:
             hog.terminate()
