@@ -85,7 +85,7 @@ def print_logg3d_voxels(entry: dict, scans: list[np.ndarray], voxels: list[float
         descriptor.initialise(0)
         descriptor.extract(scans[: descriptor.batch_size], 1)  # warm-up
         voxel_counts = [len(descriptor.prepare(points).coords) for points in scans]
-        ms = {t: wall_ms(lambda s, t=t: descriptor.extract(s, t)[0], scans)[1] for t in (1, 2)}
+        ms = {t: wall_ms(lambda s, t=t, d=descriptor: d.extract(s, t)[0], scans)[1] for t in (1, 2)}
         print(f"{voxel:>8.2f}{np.mean(voxel_counts):>13.0f}{ms[1]:>11.1f}{ms[2]:>11.1f}"
               f"{ms[2] * keyframes / 60000.0:>9.1f}")  # fmt: skip
 
@@ -98,7 +98,7 @@ def main() -> None:
     parser.add_argument("--load", type=int, default=0, help="CPU-bound processes running beside the timings")
     parser.add_argument("--logg3d-voxels", type=float, nargs="*", default=[], help="LoGG3D-Net voxel sizes, m")
     parser.add_argument("--voxel-scans", type=int, default=8, help="scans timed per voxel size")
-    parser.add_argument("--keyframes", type=int, default=2879, help="library + bridge keyframes of the default all (2879)")
+    parser.add_argument("--keyframes", type=int, default=2879, help="library + bridge keyframes of all")
     args = parser.parse_args()
     entries = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["descriptors"]
     sequence = load_sequence(args.sequence)

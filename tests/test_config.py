@@ -116,9 +116,10 @@ def test_run_descriptors_selects_entries_and_keeps_the_aliasing_descriptor(defau
             validate_config(default_config)
 
 
-def test_snakefile_imports_and_config_check_do_not_import_torch():
+def test_snakefile_imports_and_config_check_do_not_import_heavy_modules():
     """A Snakemake start imports common.smk's modules and checks the config of every family: torch (~2 s to
-    import) must not be among the modules that pulls in, so each family module imports it where it is used."""
+    import), scipy.spatial (~0.4 s), Open3D, GTSAM and matplotlib must not be among the modules that pulls in, so
+    the modules that need them import them where they are used."""
     common = (ROOT / "workflow" / "rules" / "common.smk").read_text()
     imports = [line for line in common.splitlines() if re.match(r"(from|import) qcsa\b", line)]
     assert len(imports) >= 5  # the parse below must see the Snakefile's real import lines
@@ -130,7 +131,8 @@ def test_snakefile_imports_and_config_check_do_not_import_torch():
             f"validate_config(yaml.safe_load(open({str(ROOT / 'config' / 'config.yaml')!r})))",
             "from qcsa.descriptors.registry import BUILTINS",
             "assert len(BUILTINS) == 7, BUILTINS",
-            "print(sorted(name for name in sys.modules if name == 'torch' or name.startswith('torch.')))",
+            "heavy = ('torch', 'scipy.spatial', 'open3d', 'gtsam', 'matplotlib')",
+            "print(sorted(name for name in sys.modules if name in heavy))",
         ]
     )
     result = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, check=True)

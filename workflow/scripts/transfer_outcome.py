@@ -10,6 +10,7 @@ from qcsa.config import (
     validate_subset,
 )  # fmt: skip
 from qcsa.gate import read_gate_table
+from qcsa.rule_inputs import keyed
 from qcsa.scores import ScoreFile
 from qcsa.transfer_anchors import TransferAnchors
 from qcsa.transfer_evaluation import TransferSettings, anchor_evaluation, evaluate_policies, write_outcome
@@ -24,15 +25,18 @@ settings = TransferSettings.from_config(
 )
 calibration = FoldCalibration.load(inputs.calibration)
 tests, gate_config = LlrTestConfig.model_validate(params.llr_tests), GateConfig.model_validate(params.gate)
-for i, (query, database) in enumerate(params.pairs):
-    evaluation = anchor_evaluation(ScoreFile.load(inputs.scores[i]), TransferAnchors.load(inputs.anchors[i]), settings)
+pairs = [tuple(pair) for pair in params.pairs]
+scores, anchors, gates, outputs = (keyed(paths, pairs) for paths in (inputs.scores, inputs.anchors, inputs.gate,
+                                                                     snakemake.output))  # fmt: skip
+for query, database in pairs:
+    pair = query, database
+    evaluation = anchor_evaluation(ScoreFile.load(scores[pair]), TransferAnchors.load(anchors[pair]), settings)
     outcomes = evaluate_policies(
         evaluation, calibration, delta=qcsa.delta, settings=settings, tests=tests,
-        gate_table=read_gate_table(inputs.gate[i]), gate_config=gate_config,
+        gate_table=read_gate_table(gates[pair]), gate_config=gate_config,
     )  # fmt: skip
     for policy, outcome in outcomes.items():
         counts, hard_negatives = outcome.counts, outcome.hard_negatives
         log.info("%s__%s: %s: acc %d, TP %d, FP %d, HN %d/%d", query, database, policy, counts.accepted, counts.tp,
                  counts.fp, hard_negatives.n_accepted, hard_negatives.n_hard_negative)  # fmt: skip
-    write_outcome(outcomes, snakemake.output[i], descriptor=wildcards.descriptor, query_seq=query,
-                  database_seq=database)  # fmt: skip
+    write_outcome(outcomes, outputs[pair], descriptor=wildcards.descriptor, query_seq=query, database_seq=database)

@@ -7,6 +7,9 @@ scan: a stamped trajectory is interpolated at the scan stamps, linearly in posit
 SLERP in rotation (scipy's :class:`~scipy.spatial.transform.Slerp`, along the shorter arc); scans
 outside its time range are dropped (and counted by the caller), and a scan inside the range
 whose nearest trajectory pose is farther than the tolerance is an error.
+
+scipy's rotations are imported inside the functions that use them: the Snakefile imports this module (through
+``qcsa.io.sources``) at every start, and ``scipy.spatial`` would add about 0.4 s to each.
 """
 
 from __future__ import annotations
@@ -15,7 +18,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from qcsa.io.errors import SequenceFormatError
 from qcsa.poses import quaternion_to_matrix
@@ -43,6 +45,8 @@ class Trajectory:
 
 def matrices_to_poses(matrices: np.ndarray) -> np.ndarray:
     """(N, 4, 4) or (N, 3, 4) rigid transforms -> (N, 7) poses (x, y, z, qw, qx, qy, qz)."""
+    from scipy.spatial.transform import Rotation
+
     matrices = np.asarray(matrices, dtype=np.float64)
     quaternions = Rotation.from_matrix(matrices[:, :3, :3]).as_quat(scalar_first=True)
     quaternions *= np.where(quaternions[:, :1] < 0, -1.0, 1.0)  # one sign convention: qw >= 0
@@ -60,6 +64,8 @@ def poses_to_matrices(poses: np.ndarray) -> np.ndarray:
 
 def euler_pose_matrix(x: float, y: float, z: float, roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:
     """4x4 transform with translation (x, y, z) metres and rotation Rz(yaw) Ry(pitch) Rx(roll), degrees."""
+    from scipy.spatial.transform import Rotation
+
     matrix = np.eye(4)
     matrix[:3, :3] = Rotation.from_euler("xyz", [roll_deg, pitch_deg, yaw_deg], degrees=True).as_matrix()
     matrix[:3, 3] = x, y, z
@@ -229,6 +235,8 @@ def interpolate(trajectory: Trajectory, stamps: np.ndarray, tolerance_s: float) 
     if len(times) == 1:  # Slerp needs two rotations; every scan inside lies at the one stamp
         quaternions = poses[before, 3:]
     else:
+        from scipy.spatial.transform import Rotation, Slerp
+
         rotations = Rotation.from_quat(poses[:, 3:], scalar_first=True)
         quaternions = Slerp(times, rotations)(t).as_quat(scalar_first=True)
         # The sign (the rotation is the same): the hemisphere of the stored quaternion of the pose before the scan.
