@@ -21,17 +21,21 @@ def test_dependencies_follow_imports_transitively(tmp_path):
     assert "config.py" not in files
 
 
-def test_imports_inside_functions_and_blocks_count(tmp_path):
+@pytest.mark.parametrize(
+    "source",
+    [
+        "def f():\n    import qcsa.segments\n",
+        "try:\n    pass\nexcept ImportError:\n    import qcsa.segments\n",
+        "try:\n    pass\nfinally:\n    import qcsa.segments\n",
+        "if True:\n    pass\nelse:\n    import qcsa.segments\n",
+        "class C:\n    def g(self):\n        with open('x'):\n            import qcsa.segments\n",
+    ],
+    ids=["function", "except", "finally", "else", "method-with"],
+)
+def test_imports_inside_functions_and_blocks_count(tmp_path, source):
     script = tmp_path / "script.py"
-    script.write_text(
-        "import numpy\n"
-        "def f():\n    from qcsa.poses import se2_relative\n"
-        "try:\n    pass\nexcept ImportError:\n    import qcsa.segments\n"
-        "if True:\n    x = [1 for _ in ()]\nelse:\n    from qcsa import metrics\n"
-        "class C:\n    def g(self):\n        with open('x'):\n            import qcsa.scores\n"
-    )
-    files = {p.relative_to(PACKAGE_DIR).as_posix() for p in dependency_files(script)}
-    assert {"poses.py", "segments.py", "metrics.py", "scores.py"} <= files
+    script.write_text(source)  # one nested import and nothing else, so no other import can reach the module
+    assert PACKAGE_DIR / "segments.py" in dependency_files(script)
 
 
 @pytest.mark.parametrize("module", READER_MODULES)

@@ -59,19 +59,27 @@ def _imports(path: Path) -> frozenset[str]:
 def _parsed_imports(path: Path, mtime_ns: int, size: int) -> frozenset[str]:
     """:func:`_imports` of one version of the file (its modification time and size key the cache)."""
     package = _module_name(path) if path.name == "__init__.py" else _module_name(path).rpartition(".")[0]
+    return frozenset(_imported_names(path, package))
+
+
+def _imported_names(path: Path, package: str | None) -> set[str]:
+    """Absolute module names the file imports; relative imports resolve against ``package`` (a script, which
+    is in no package, passes None and its relative imports are skipped)."""
     names: set[str] = set()
     for node in _import_statements(path):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
+            continue
+        if node.level:
+            if package is None:
+                continue
+            base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
+            module = f"{base}.{node.module}" if node.module else base
         else:
-            if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
-                module = f"{base}.{node.module}" if node.module else base
-            else:
-                module = node.module or ""
-            names.add(module)
-            names.update(f"{module}.{alias.name}" for alias in node.names)
-    return frozenset(names)
+            module = node.module or ""
+        names.add(module)
+        names.update(f"{module}.{alias.name}" for alias in node.names)
+    return names
 
 
 def _import_statements(path: Path) -> list[ast.Import | ast.ImportFrom]:
@@ -99,13 +107,7 @@ def _with_parents(module: str) -> list[str]:
 
 def dependency_files(script: str | Path) -> list[Path]:
     """Package source files a script needs, following imports inside ``qcsa``."""
-    pending: list[str] = []
-    for node in _import_statements(Path(script)):
-        if isinstance(node, ast.Import):
-            pending.extend(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
-            pending.append(node.module)
-            pending.extend(f"{node.module}.{alias.name}" for alias in node.names)
+    pending = list(_imported_names(Path(script), None))
     seen: set[Path] = set()
     while pending:
         for name in _with_parents(pending.pop()):

@@ -28,8 +28,8 @@ tests, gate_config = LlrTestConfig.model_validate(params.llr_tests), GateConfig.
 pairs = [tuple(pair) for pair in params.pairs]
 scores, anchors, gates, outputs = (keyed(paths, pairs) for paths in (inputs.scores, inputs.anchors, inputs.gate,
                                                                      snakemake.output))  # fmt: skip
-for query, database in pairs:
-    pair = query, database
+for pair in pairs:
+    query, database = pair
     evaluation = anchor_evaluation(ScoreFile.load(scores[pair]), TransferAnchors.load(anchors[pair]), settings)
     outcomes = evaluate_policies(
         evaluation, calibration, delta=qcsa.delta, settings=settings, tests=tests,
