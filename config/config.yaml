@@ -546,7 +546,8 @@ descriptors:
 weights_training:
   # Folder of the checkpoints and cards (tracked; the resume checkpoints go under results/<dataset>/weights_training/).
   weights_dir: weights
-  # Worlds: seed (never simulation.world.seed) and the simulation.world keys each replaces (other layouts).
+  # Worlds: kind (library, the default; or bridge, an outdoor world replacing transfer.world keys, as in
+  # config/weights_outdoor.yaml), seed (never the evaluation world's) and the keys each replaces (other layouts).
   worlds:
     wa: {seed: 1007, world: {}}
     wb: {seed: 2007, world: {n_rows: 10, bays_per_segment: [15, 9, 12]}}
@@ -562,8 +563,9 @@ weights_training:
     wt06: {world: wb, seed: 452, length_m: 150.0}
     wv01: {world: wb, seed: 403, length_m: 250.0}
     wv02: {world: wc, seed: 406, length_m: 250.0}
-  # Held-out routes of the list above (never trained on): recall@1 of within-sequence top-1 retrieval, as the
-  # retrieval table computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), pooled over them. Chosen
+  # Held-out routes of the list above (never trained on): recall@1 of top-1 retrieval, as the retrieval table
+  # computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), over each world's held-out routes joined
+  # in this order (here one per world: within-sequence retrieval), pooled over their revisit queries. Chosen
   # for their revisit mix: about half of their revisit queries meet the earlier pass in the opposite heading (53 %,
   # 47 %), as on lib01-05 (17-55 %); routes with same-heading revisits only (seeds 451, 452) are too easy to select
   # on (an untrained OverlapTransformer reached recall@1 0.968 on them).

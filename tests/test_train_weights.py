@@ -1,5 +1,6 @@
 """The long training run of the shipped checkpoints: bit-identical resume, early stopping, the written .pt and card."""
 
+import copy
 import hashlib
 import json
 import subprocess
@@ -8,15 +9,22 @@ import sys
 import numpy as np
 import pytest
 import torch
+import yaml
+from snakemake.utils import update_config
 
-from qcsa.config import KeyframeConfig, validate_config
+from qcsa.config import BridgeWorldConfig, ConfigError, KeyframeConfig, validate_config
 from qcsa.descriptors.learned.checkpoints import load_strict, read_checkpoint, resolve_weights_path
 from qcsa.descriptors.learned.logg3d_net import LoGG3DNet
-from qcsa.descriptors.learned.train_weights import WORLD_SEPARATION_M, train_family_weights, training_positions
+from qcsa.descriptors.learned.train_weights import (
+    WORLD_SEPARATION_M,
+    held_out_recall,
+    train_family_weights,
+    training_positions,
+)
 from qcsa.descriptors.learned.training import Places, ResumeError, ResumePoints, Validation, train
 from qcsa.descriptors.learned.training_config import TrainingSetup, training_setup
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.io.sequence import load_sequence
+from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.sim.generate import simulate_sequence
 from tests.conftest import ROOT
 from tests.synthetic_scans import default_params, pillars
@@ -182,6 +190,91 @@ def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):
     n = len(sequence)
     assert not pooled.positive(1.0)[:n, n:].any() and pooled.negative(5.0)[:n, n:].all()
     assert pooled.positive(1.0)[:n, :n].any()  # the route revisits places within its own world
+
+
+def brute_force_recall(descriptors: np.ndarray, positions: np.ndarray, exclusion: int, radius_m: float) -> tuple:
+    """Reference: (revisit queries, recall@1) of top-1 by cosine distance over keyframes >= exclusion earlier."""
+    unit = descriptors / np.linalg.norm(descriptors, axis=1, keepdims=True)
+    hits = queries = 0
+    for q in range(exclusion, len(positions)):
+        past = np.arange(q - exclusion + 1)
+        near = np.linalg.norm(positions[past] - positions[q], axis=1) <= radius_m
+        if near.any():
+            top1 = past[np.argmax(unit[past] @ unit[q])]
+            queries += 1
+            hits += np.linalg.norm(positions[top1] - positions[q]) <= radius_m
+    return queries, hits / queries
+
+
+def test_held_out_recall_pools_the_held_out_routes_of_one_world(weights_sequences):
+    """Routes of one world are retrieved as one sequence (a later route revisits an earlier one, as two drives
+    over a bridge do); routes of different worlds each alone. Checked against a brute-force top-1."""
+    descriptor = tiny_logg3d(1)
+    descriptor.initialise(0).eval()
+    routes = [load_sequence(weights_sequences[name]) for name in ("wt1", "wv1")]
+    setup = TrainingSetup(
+        family="logg3d_net", entry={}, training_sequences=[], validation_sequences=["wt1", "wv1"], eval_every=1,
+        patience=1, checkpoint_every=1, exclusion_frames=5, revisit_radius_m=1.0, wrong_far_m=5.0,
+        data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wa"}, "wv1": {"world": "wa"}}},
+    )  # fmt: skip
+    features = [descriptor.extract([r.scans.load(k) for k in range(len(r))], 1)[0] for r in routes]
+    positions = [planar_poses(r.keyframes, "ref")[:, :2] for r in routes]
+    pooled = brute_force_recall(np.concatenate(features), np.concatenate(positions), 5, 1.0)
+    alone = [brute_force_recall(f, p, 5, 1.0) for f, p in zip(features, positions)]
+    assert pooled[0] > sum(n for n, _ in alone)  # the held-out route revisits the other one's places
+    assert held_out_recall(descriptor, routes, setup, 1) == pytest.approx(pooled[1])
+    apart = setup.model_copy(update={"data": {**setup.data, "sequences": {"wt1": {"world": "wa"},
+                                                                          "wv1": {"world": "wb"}}}})  # fmt: skip
+    expected = sum(n * recall for n, recall in alone) / sum(n for n, _ in alone)
+    assert held_out_recall(descriptor, routes, apart, 1) == pytest.approx(expected)
+
+
+def outdoor_config(default_config: dict) -> dict:
+    """config.yaml with config/weights_outdoor.yaml merged as ``--configfile`` merges it."""
+    update_config(default_config, yaml.safe_load((ROOT / "config" / "weights_outdoor.yaml").read_text()))
+    return default_config
+
+
+def test_the_outdoor_overlay_trains_and_selects_on_bridge_worlds_only(default_config):
+    config = validate_config(outdoor_config(default_config))
+    spec = config.weights_training
+    assert spec.route_names("library") == [] and set(spec.worlds) == {"oa", "ob", "oc", "ov"}  # nulls removed
+    assert spec.validation == ["bv01", "bv02"] and {spec.sequences[n].world for n in spec.validation} == {"ov"}
+    assert not {spec.sequences[n].world for n in spec.training_sequences} & {"ov"}
+    setup = training_setup(config, "minkloc3d_v2")
+    for world in setup.data["worlds"].values():
+        assert BridgeWorldConfig.model_validate(world).seed != config.transfer.world.seed  # not Table VI's bridge
+    assert setup.data["bridge"]["drive"] == config.transfer.drive.model_dump()
+    # Only the worlds change: the family's training keys are the default's.
+    assert setup.entry == training_setup(validate_config(yaml.safe_load((ROOT / "config" / "config.yaml")
+                                                                        .read_text())), "minkloc3d_v2").entry
+    assert setup.config_hash() != training_setup(validate_config(default_config | {
+        "weights_training": yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["weights_training"]}),
+        "minkloc3d_v2").config_hash()  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda c: c["worlds"]["ov"].update(seed=11), r"worlds \['ov'\] use the seed of an evaluation world"),
+        (lambda c: c["sequences"]["bv01"].update(length_m=500.0), "bv01: start_m \\+ length_m must stay on the bridge"),
+        (lambda c: c["sequences"]["bv01"].update(lane_offset_m=-12.0), "bv01: lane_offset_m must lie on the"),
+        (lambda c: c["sequences"].update(bv03={"world": "ov", "seed": 1, "length_m": 5.0}), "bv03: world ov is a"),
+        (lambda c: c["sequences"].update(bridge01=c["sequences"]["bv01"]), r"\['bridge01'\] reuse names"),
+    ],
+)
+def test_bridge_training_worlds_are_checked(default_config, change, message):
+    config = outdoor_config(default_config)
+    change(config["weights_training"])
+    with pytest.raises(ConfigError, match=message):
+        validate_config(config)
+
+
+def test_bridge_training_worlds_need_the_transfer_bridge(default_config):
+    config = outdoor_config(default_config)
+    config["transfer"] = None
+    with pytest.raises(ConfigError, match="bridge worlds are driven as transfer.drive says"):
+        validate_config(copy.deepcopy(config))
 
 
 def test_a_relative_weights_path_falls_back_to_the_repository(tmp_path, monkeypatch):

@@ -728,28 +728,43 @@ class TransferConfig(Section):
 
     def _routes_on_the_bridge(self) -> None:
         """ValueError unless every simulated route stays on the bridge and on the +x carriageway."""
-        inner, outer = self.world.carriageway_m
         for name, spec in self.routes.items():
-            if spec.start_m + spec.length_m > self.world.length_m:
-                raise ValueError(f"routes.{name}: start_m + length_m must stay on the bridge (world.length_m)")
-            if not inner < -spec.lane_offset_m < outer:
-                raise ValueError(
-                    f"routes.{name}: lane_offset_m must lie on the +x carriageway, between {-outer} and {-inner}"
-                )
+            check_route_on_bridge(self.world, spec, f"routes.{name}")
+
+
+def check_route_on_bridge(world: BridgeWorldConfig, spec: TransferRouteSpec, where: str) -> None:
+    """ValueError (naming ``where``) unless the route stays on the bridge and on the +x carriageway."""
+    inner, outer = world.carriageway_m
+    if spec.start_m + spec.length_m > world.length_m:
+        raise ValueError(f"{where}: start_m + length_m must stay on the bridge (world.length_m)")
+    if not inner < -spec.lane_offset_m < outer:
+        raise ValueError(f"{where}: lane_offset_m must lie on the +x carriageway, between {-outer} and {-inner}")
 
 
 # --------------------------------------------------------------------------- shipped checkpoints (weights/)
 
 
 class WeightsWorldSpec(Section):
-    """A world of the weights training: its seed and the ``simulation.world`` keys it replaces (another layout)."""
+    """A world of the weights training: its family, its seed and the keys it replaces (another layout).
 
+    ``kind: library`` (the default) replaces keys of ``simulation.world``; ``kind: bridge``, an outdoor world,
+    keys of ``transfer.world`` (the bridge of :mod:`qcsa.sim.bridge`, driven as ``transfer.drive`` says).
+    """
+
+    kind: Literal["library", "bridge"] = "library"
     seed: int
     world: dict[str, Any]
 
 
 class WeightsRouteSpec(RouteSpec):
-    """A route of the weights training, driven in the named world of ``weights_training.worlds``."""
+    """A route of the weights training in a library world of ``weights_training.worlds``: seed and length."""
+
+    world: Name
+
+
+class WeightsBridgeRouteSpec(TransferRouteSpec):
+    """A drive of the weights training in a bridge world of ``weights_training.worlds``: the keys of a
+    ``transfer.routes`` entry (lane, start, length, speed, traffic)."""
 
     world: Name
 
@@ -766,18 +781,29 @@ class WeightsTrainingConfig(Section):
 
     weights_dir: str
     worlds: Annotated[dict[Name, WeightsWorldSpec], Field(min_length=1)]
-    sequences: Annotated[dict[Name, WeightsRouteSpec], Field(min_length=2)]
+    sequences: Annotated[dict[Name, WeightsRouteSpec | WeightsBridgeRouteSpec], Field(min_length=2)]
     validation: Annotated[list[Name], Field(min_length=1)]
     eval_every: PositiveInt
     patience: PositiveInt
     checkpoint_every: PositiveInt
     training: dict[Name, dict[str, Any]]
 
+    @field_validator("worlds", "sequences", mode="before")
+    @classmethod
+    def _drop_removed(cls, entries: Any) -> Any:
+        # An overlay removes a world or route with null (Snakemake merges --configfile mappings key by key).
+        return {k: v for k, v in entries.items() if v is not None} if isinstance(entries, dict) else entries
+
     @model_validator(mode="after")
     def _routes(self) -> "WeightsTrainingConfig":
         unknown = sorted({spec.world for spec in self.sequences.values()} - set(self.worlds))
         if unknown:
             raise ValueError(f"sequences drive in worlds {unknown} that are not in worlds ({sorted(self.worlds)})")
+        for name, spec in self.sequences.items():
+            kind = self.worlds[spec.world].kind
+            if isinstance(spec, WeightsBridgeRouteSpec) != (kind == "bridge"):
+                keys = "those of a transfer.routes entry" if kind == "bridge" else "seed and length_m"
+                raise ValueError(f"sequences.{name}: world {spec.world} is a {kind} world; its routes take {keys}")
         held_out = set(self.validation)
         if not held_out <= set(self.sequences) or held_out == set(self.sequences):
             raise ValueError("validation must name some, not all, of sequences")
@@ -788,10 +814,18 @@ class WeightsTrainingConfig(Section):
         """The routes trained on (every route not in ``validation``), in config order."""
         return [name for name in self.sequences if name not in self.validation]
 
-    def world_section(self, name: str, world: dict[str, Any]) -> dict[str, Any]:
-        """The ``simulation.world`` section ``world`` with world ``name``'s keys and seed in place."""
+    def route_names(self, kind: str) -> list[str]:
+        """The routes (``sequences`` keys) driven in worlds of ``kind`` (library or bridge), in config order."""
+        return [name for name, spec in self.sequences.items() if self.worlds[spec.world].kind == kind]
+
+    def world_section(self, name: str, library: dict[str, Any], bridge: dict[str, Any] | None) -> dict[str, Any]:
+        """World ``name``'s section: its base (the ``simulation.world`` section ``library`` or the
+        ``transfer.world`` section ``bridge``, by its kind) with its keys and seed in place."""
         spec = self.worlds[name]
-        return {**world, **spec.world, "seed": spec.seed}
+        base = library if spec.kind == "library" else bridge
+        if base is None:
+            raise ValueError(f"worlds.{name}: a bridge world replaces keys of transfer.world, which is not set")
+        return {**base, **spec.world, "seed": spec.seed}
 
     def family_entry(self, family: str, entry: dict[str, Any]) -> dict[str, Any]:
         """``descriptors.<family>`` with this run's training keys (``training.<family>``) and ``weights: null``."""
@@ -834,18 +868,30 @@ class PipelineConfig(Section):
     @model_validator(mode="after")
     def _weights_training(self) -> "PipelineConfig":
         spec = self.weights_training
-        evaluation_world = [name for name, world in spec.worlds.items() if world.seed == self.simulation.world.seed]
+        evaluation_seeds = {"library": self.simulation.world.seed}
+        if self.transfer is not None and self.transfer.world is not None:
+            evaluation_seeds["bridge"] = self.transfer.world.seed
+        evaluation_world = [name for name, w in spec.worlds.items() if w.seed == evaluation_seeds.get(w.kind)]
         if evaluation_world:
-            raise ValueError(f"weights_training.worlds {evaluation_world} use the evaluation world's seed")
-        clash = sorted(set(spec.sequences) & set(self.sequences + self.training_sequences))
+            raise ValueError(f"weights_training.worlds {evaluation_world} use the seed of an evaluation world")
+        evaluated = self.sequences + self.training_sequences + (self.transfer.sequence_names if self.transfer else [])
+        clash = sorted(set(spec.sequences) & set(evaluated))
         if clash:
-            raise ValueError(f"weights_training.sequences {clash} reuse names of sequences or training_sequences")
-        for name in spec.worlds:
+            raise ValueError(f"weights_training.sequences {clash} reuse names of evaluation or training sequences")
+        bridge = self.transfer.world.model_dump() if self.transfer and self.transfer.world else None
+        if spec.route_names("bridge") and (self.transfer is None or self.transfer.drive is None):
+            raise ValueError("weights_training: bridge worlds are driven as transfer.drive says, which is not set")
+        library, worlds = self.simulation.world.model_dump(), {}
+        for name, world in spec.worlds.items():
+            model = WorldConfig if world.kind == "library" else BridgeWorldConfig
             try:
-                WorldConfig.model_validate(spec.world_section(name, self.simulation.world.model_dump()))
+                worlds[name] = model.model_validate(spec.world_section(name, library, bridge))
             except ValidationError as error:
                 problems = "; ".join(_format_error(e) for e in error.errors())
                 raise ValueError(f"weights_training.worlds.{name}.world: {problems}") from None
+        for name in spec.route_names("bridge"):
+            route = spec.sequences[name]
+            check_route_on_bridge(worlds[route.world], route, f"weights_training.sequences.{name}")
         for family in spec.training:
             entry = self.descriptors.get(family)
             if entry is None or not getattr(_descriptor_registry().resolve_kind(entry.kind), "learned", False):

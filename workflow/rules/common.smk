@@ -184,8 +184,12 @@ ROBUST_BACKEND_SETTINGS = config_keys(
 )
 
 # The shipped checkpoints (train_weights.smk, outside `all`).
-WEIGHTS_TRAINING = config["weights_training"]
-WEIGHTS_DIR = WEIGHTS_TRAINING["weights_dir"]
+WEIGHTS_TRAINING = VALIDATED_CONFIG.weights_training
+WEIGHTS_DIR = WEIGHTS_TRAINING.weights_dir
+# Its routes by the family of their world: library (simulate_weights_sequence) or bridge (outdoor,
+# simulate_weights_bridge_sequence); an overlay's null removes a route (config/weights_outdoor.yaml).
+WEIGHTS_LIBRARY_ROUTES = WEIGHTS_TRAINING.route_names("library")
+WEIGHTS_BRIDGE_ROUTES = WEIGHTS_TRAINING.route_names("bridge")
 WEIGHTS_SEQUENCES = f"{RESULTS}/weights_training/sequences"
 # Resumable training checkpoints (model, optimiser and RNG states) of train_weights_family.
 WEIGHTS_RESUME = f"{RESULTS}/weights_checkpoints"
@@ -366,15 +370,23 @@ def transfer_gate_cache_dir(wildcards):
     return os.path.join(RESULTS, config["gate"]["cache_dir"], "transfer", wildcards.descriptor, evaluation)
 
 
+def any_of(names):
+    """A wildcard constraint matching exactly one of ``names``; none when the list is empty (an empty
+    alternation would match every name)."""
+    return "|".join(names) or "(?!)"
+
+
 def weights_world(wildcards):
-    """The simulation.world section of a weights-training route's world (its seed and layout keys in place)."""
-    world = WEIGHTS_TRAINING["sequences"][wildcards.seq]["world"]
-    return VALIDATED_CONFIG.weights_training.world_section(world, config["simulation"]["world"])
+    """The world section of a weights-training route's world: simulation.world (library) or transfer.world
+    (bridge), with the world's seed and layout keys in place."""
+    world = WEIGHTS_TRAINING.sequences[wildcards.seq].world
+    bridge = config["transfer"]["world"] if TRANSFER_STUDY else None
+    return WEIGHTS_TRAINING.world_section(world, config["simulation"]["world"], bridge)
 
 
 def weights_route(wildcards):
-    """The route spec (seed, length) of a weights-training route."""
-    return {key: WEIGHTS_TRAINING["sequences"][wildcards.seq][key] for key in ("seed", "length_m")}
+    """A weights-training route without its world: seed and length (library), a transfer.routes entry (bridge)."""
+    return WEIGHTS_TRAINING.sequences[wildcards.seq].model_dump(exclude={"world"})
 
 
 def weights_setup(wildcards):

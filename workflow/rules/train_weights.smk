@@ -1,5 +1,6 @@
 # The shipped checkpoints (weights/README.md): `snakemake -j2 train_weights` simulates the weights_training routes
-# and trains every learned family to early stopping on the held-out ones. Not an input of `all`.
+# and trains every learned family to early stopping on the held-out ones. Not an input of `all`. With
+# --configfile config/weights_outdoor.yaml: the outdoor protocol (bridge worlds, weights/outdoor/).
 
 LEARNED_DESCRIPTORS = [name for name in DESCRIPTORS if is_learned(name)]
 
@@ -14,7 +15,7 @@ rule simulate_weights_sequence:
     benchmark:
         f"{BENCHMARKS}/simulate_weights_sequence/{{seq}}.tsv"
     wildcard_constraints:
-        seq="|".join(WEIGHTS_TRAINING["sequences"]),
+        seq=any_of(WEIGHTS_LIBRARY_ROUTES),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -35,10 +36,40 @@ rule simulate_weights_sequence:
         "../scripts/simulate_sequence.py"
 
 
+rule simulate_weights_bridge_sequence:
+    """Ray-cast one weights-training drive in its outdoor bridge world (never the Table VI bridge), keyframed as
+    the transfer sequences are."""
+    output:
+        keyframes=f"{WEIGHTS_SEQUENCES}/{{seq}}/keyframes.parquet",
+        scans=directory(f"{WEIGHTS_SEQUENCES}/{{seq}}/scans"),
+    log:
+        f"{LOGS}/simulate_weights_bridge_sequence/{{seq}}.log",
+    benchmark:
+        f"{BENCHMARKS}/simulate_weights_bridge_sequence/{{seq}}.tsv"
+    wildcard_constraints:
+        seq=any_of(WEIGHTS_BRIDGE_ROUTES),
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    params:
+        world=weights_world,
+        drive=config["transfer"]["drive"] if TRANSFER_STUDY else None,
+        route_spec=weights_route,
+        trajectory_spacing_m=config["transfer"]["anchors"]["trajectory_spacing_m"] if TRANSFER_STUDY else None,
+        lidar=config["simulation"]["lidar"],
+        odometry=config["simulation"]["odometry"],
+        code=code("simulate_transfer_sequence.py"),
+    script:
+        "../scripts/simulate_transfer_sequence.py"
+
+
 rule train_weights_family:
     """Train one learned family to early stopping on held-out recall@1: checkpoint, card and curves (resumable)."""
     input:
-        sequences=expand(f"{WEIGHTS_SEQUENCES}/{{seq}}/keyframes.parquet", seq=WEIGHTS_TRAINING["sequences"]),
+        sequences=expand(f"{WEIGHTS_SEQUENCES}/{{seq}}/keyframes.parquet", seq=WEIGHTS_TRAINING.sequences),
     output:
         weights=f"{WEIGHTS_DIR}/{{descriptor}}.pt",
         card=f"{WEIGHTS_DIR}/{{descriptor}}.json",

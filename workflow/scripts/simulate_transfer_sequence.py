@@ -1,4 +1,5 @@
-"""Simulate one sequence of the bridge world of the fixed-transfer validation in the standard format."""
+"""Simulate one sequence of a bridge world in the standard format (the fixed-transfer validation's, or an outdoor
+weights-training world's)."""
 
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
 params = snakemake.params
-tseq = snakemake.wildcards.tseq
+name = Path(snakemake.output.keyframes).parent.name
 summary = simulate_transfer_sequence(
     BridgeWorldConfig.model_validate(params.world),
     BridgeDriveConfig.model_validate(params.drive),
@@ -26,6 +27,6 @@ summary = simulate_transfer_sequence(
     LidarConfig.model_validate(params.lidar),
     OdometryConfig.model_validate(params.odometry),
     Path(snakemake.output.keyframes).parent,
-    tseq,
+    name,
 )
-log.info("%s: %s", tseq, summary)
+log.info("%s: %s", name, summary)

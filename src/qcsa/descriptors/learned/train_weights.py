@@ -2,10 +2,11 @@
 
 One run (:func:`train_family_weights`) trains a family with the loop of
 :mod:`qcsa.descriptors.learned.training` on the ``weights_training`` routes
-(other library worlds than the evaluation world), validates on the held-out
-routes every ``eval_every`` steps (recall@1 of within-sequence top-1 retrieval,
-:func:`held_out_recall`), stops after ``patience`` validations without a new
-best and keeps the best weights. A resume checkpoint
+(library worlds other than the evaluation world, or outdoor bridge worlds:
+``config/weights_outdoor.yaml``), validates on the held-out routes every
+``eval_every`` steps (recall@1 of top-1 retrieval, :func:`held_out_recall`),
+stops after ``patience`` validations without a new best and keeps the best
+weights. A resume checkpoint
 (``results/<dataset>/weights_checkpoints/<family>-<config hash>.pt``, every
 ``checkpoint_every`` steps) lets an interrupted run continue bit-identically.
 
@@ -66,15 +67,24 @@ def training_positions(sequence: Sequence, setup: TrainingSetup) -> np.ndarray:
 def held_out_recall(
     descriptor: LearnedDescriptor, sequences: list[Sequence], setup: TrainingSetup, threads: int
 ) -> float:
-    """Recall@1 of within-sequence top-1 retrieval (:func:`qcsa.scores.retrieval_quality`), pooled over the
-    sequences' revisit queries; NaN if none has a revisit."""
-    hits, queries = 0.0, 0
+    """Recall@1 of top-1 retrieval over each world's held-out routes, pooled over their revisit queries; NaN if
+    none has a revisit.
+
+    The routes of one world are joined in config order into one sequence and retrieved within it as the
+    retrieval table does (:func:`qcsa.scores.retrieval_quality`): a keyframe queries every keyframe at least
+    ``exclusion_frames`` before it, i.e. the earlier routes of its world and its own route's past. One route
+    per world is within-sequence retrieval; several let one-way drives (a bridge) revisit each other.
+    """
+    worlds: dict[str, list[Sequence]] = {}
     for sequence in sequences:
-        scans = (sequence.scans.load(k) for k in range(len(sequence)))
+        worlds.setdefault(setup.data["sequences"][sequence.name]["world"], []).append(sequence)
+    hits, queries = 0.0, 0
+    for routes in worlds.values():
+        scans = (route.scans.load(k) for route in routes for k in range(len(route)))
         descriptors, _ = descriptor.extract(scans, threads)
         scores, _ = score_matrix(descriptor, descriptors, setup.exclusion_frames)
         top1 = top_m(scores, 1)[0][:, 0]
-        positions = planar_poses(sequence.keyframes, "ref")[:, :2]
+        positions = np.concatenate([planar_poses(route.keyframes, "ref")[:, :2] for route in routes])
         quality = retrieval_quality(
             positions, top1, setup.exclusion_frames, setup.revisit_radius_m, setup.wrong_far_m
         )

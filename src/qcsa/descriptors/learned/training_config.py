@@ -93,7 +93,19 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
     entry = spec.family_entry(family, config.descriptors[family].model_dump())
     # Left out: threads (the rule's) and weights (what the run makes; the default config points at the shipped file).
     entry["params"] = {key: value for key, value in entry["params"].items() if key not in ("threads", "weights")}
-    world = config.simulation.world.model_dump()
+    library = config.simulation.world.model_dump()
+    bridge = config.transfer.world.model_dump() if config.transfer and config.transfer.world else None
+    data = {
+        "sequences": {name: route.model_dump() for name, route in spec.sequences.items()},
+        "worlds": {name: spec.world_section(name, library, bridge) for name in spec.worlds},
+        "simulation": config.simulation.model_dump(include={"lidar", "route", "odometry"}),
+        "keyframes": config.keyframes.model_dump(),
+    }
+    if spec.route_names("bridge"):  # outdoor worlds: driven and keyframed as the transfer sequences are
+        data["bridge"] = {
+            "drive": config.transfer.drive.model_dump(),
+            "trajectory_spacing_m": config.transfer.anchors.trajectory_spacing_m,
+        }
     return TrainingSetup(
         family=family,
         entry=entry,
@@ -105,10 +117,5 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
         exclusion_frames=config.retrieval.exclusion_frames,
         revisit_radius_m=config.aliasing.revisit_radius_m,
         wrong_far_m=config.aliasing.wrong_far_m,
-        data={
-            "sequences": {name: route.model_dump() for name, route in spec.sequences.items()},
-            "worlds": {name: spec.world_section(name, world) for name in spec.worlds},
-            "simulation": config.simulation.model_dump(include={"lidar", "route", "odometry"}),
-            "keyframes": config.keyframes.model_dump(),
-        },
+        data=data,
     )
