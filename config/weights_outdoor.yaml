@@ -6,8 +6,8 @@
 #
 #   snakemake -j2 --configfile config/weights_outdoor.yaml -- weights/outdoor/minkloc3d_v2.pt
 #
-# Only the worlds change: each family keeps its loss, budget and place thresholds (descriptors.<family>.params
-# .training, weights_training.training), so a difference to the library checkpoint is the training world's.
+# Only the worlds (and the schedule, below) change: each family keeps its loss, learning rate and place
+# thresholds (descriptors.<family>.params.training), so a difference to the library checkpoint is the world's.
 # To evaluate a checkpoint in the library, point descriptors.<family>.params.weights at weights/outdoor/<family>.pt.
 weights_training:
   weights_dir: weights/outdoor
@@ -57,3 +57,10 @@ weights_training:
     bv02: {world: ov, seed: 511, lane_offset_m: -2.6, start_m: 20.0, length_m: 380.0, speed_mps: 10.0,
            speed_variation: 0.25, vehicles: 20, parked_vehicles: 2}
   validation: [bv01, bv02]
+  # Schedule of this protocol's runs (one session's budget): validation every 100 steps, stop after 4 without a
+  # new best; OverlapTransformer (6-7 s per step on one core) at most 600 steps (its library run's best was step
+  # 200), MinkLoc3Dv2 the library run's 3000, LoGG3D-Net the default's.
+  eval_every: 100
+  patience: 4
+  training:
+    overlap_transformer: {steps: 600}
