@@ -563,12 +563,12 @@ weights_training:
     wt06: {world: wb, seed: 452, length_m: 150.0}
     wv01: {world: wb, seed: 403, length_m: 250.0}
     wv02: {world: wc, seed: 406, length_m: 250.0}
-  # Held-out routes of the list above (never trained on): recall@1 of top-1 retrieval, as the retrieval table
-  # computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), over each world's held-out routes joined
-  # in this order (here one per world: within-sequence retrieval), pooled over their revisit queries. Chosen
-  # for their revisit mix: about half of their revisit queries meet the earlier pass in the opposite heading (53 %,
-  # 47 %), as on lib01-05 (17-55 %); routes with same-heading revisits only (seeds 451, 452) are too easy to select
-  # on (an untrained OverlapTransformer reached recall@1 0.968 on them).
+  # Held-out routes of the list above (never trained on): recall@1 of within-sequence top-1 retrieval, as the
+  # retrieval table computes it (retrieval.exclusion_frames, aliasing.revisit_radius_m), pooled over them (in a
+  # bridge world: each later drive queries the earlier ones, positives within transfer.anchors.positive_max_m).
+  # The library routes are chosen for their revisit mix: about half of their revisit queries meet the earlier pass
+  # in the opposite heading (53 %, 47 %), as on lib01-05 (17-55 %); routes with same-heading revisits only (seeds
+  # 451, 452) are too easy to select on (an untrained OverlapTransformer reached recall@1 0.968 on them).
   validation: [wv01, wv02]
   # Validation every this many optimiser steps (and at step 0, the untrained network).
   eval_every: 200

@@ -50,8 +50,9 @@ weights_training:
            speed_variation: 0.2, vehicles: 10, parked_vehicles: 2}
     bt09: {world: oc, seed: 509, lane_offset_m: -5.65, start_m: 5.0, length_m: 380.0, speed_mps: 14.0,
            speed_variation: 0.15, vehicles: 22, parked_vehicles: 0}
-    # Held out: two drives of one bridge in nearly the same lane (0.45 m apart, as bridge01 / bridge02), so
-    # that the second revisits the first (weights_training.validation's recall pools a world's held-out drives).
+    # Held out: two drives of one bridge in nearly the same lane (0.45 m apart, as bridge01 / bridge02). The
+    # second queries the first (cross-sequence top-1, positives within transfer.anchors.positive_max_m, 7.5 m:
+    # Table VI's protocol; at the library's 1 m every family scores about 0.00-0.05 here, too little to select on).
     bv01: {world: ov, seed: 510, lane_offset_m: -2.15, start_m: 10.0, length_m: 390.0, speed_mps: 12.0,
            speed_variation: 0.2, vehicles: 14, parked_vehicles: 1}
     bv02: {world: ov, seed: 511, lane_offset_m: -2.6, start_m: 20.0, length_m: 380.0, speed_mps: 10.0,

@@ -192,41 +192,58 @@ def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):
     assert pooled.positive(1.0)[:n, :n].any()  # the route revisits places within its own world
 
 
-def brute_force_recall(descriptors: np.ndarray, positions: np.ndarray, exclusion: int, radius_m: float) -> tuple:
-    """Reference: (revisit queries, recall@1) of top-1 by cosine distance over keyframes >= exclusion earlier."""
-    unit = descriptors / np.linalg.norm(descriptors, axis=1, keepdims=True)
+def unit_rows(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+
+def brute_force_within(descriptors: np.ndarray, positions: np.ndarray, exclusion: int, radius_m: float) -> tuple:
+    """Reference: (hits, revisit queries) of top-1 by cosine distance over keyframes >= exclusion earlier."""
+    unit = unit_rows(descriptors)
     hits = queries = 0
     for q in range(exclusion, len(positions)):
         past = np.arange(q - exclusion + 1)
-        near = np.linalg.norm(positions[past] - positions[q], axis=1) <= radius_m
-        if near.any():
+        if (np.linalg.norm(positions[past] - positions[q], axis=1) <= radius_m).any():
             top1 = past[np.argmax(unit[past] @ unit[q])]
             queries += 1
             hits += np.linalg.norm(positions[top1] - positions[q]) <= radius_m
-    return queries, hits / queries
+    return hits, queries
 
 
-def test_held_out_recall_pools_the_held_out_routes_of_one_world(weights_sequences):
-    """Routes of one world are retrieved as one sequence (a later route revisits an earlier one, as two drives
-    over a bridge do); routes of different worlds each alone. Checked against a brute-force top-1."""
+def brute_force_cross(queries: tuple, database: tuple, radius_m: float) -> tuple:
+    """Reference: (hits, answerable queries) of each query keyframe's top-1 among every database keyframe."""
+    (q_desc, q_pos), (d_desc, d_pos) = queries, database
+    hits = answerable = 0
+    for descriptor, position in zip(unit_rows(q_desc), q_pos):
+        if (np.linalg.norm(d_pos - position, axis=1) <= radius_m).any():
+            answerable += 1
+            hits += np.linalg.norm(d_pos[np.argmax(unit_rows(d_desc) @ descriptor)] - position) <= radius_m
+    return hits, answerable
+
+
+def test_held_out_recall_retrieves_library_routes_alone_and_bridge_drives_across(weights_sequences):
+    """A library route is retrieved within itself; in a bridge world (one-way drives) a later held-out drive
+    queries the earlier ones, with the bridge's positive distance. Checked against brute-force top-1."""
     descriptor = tiny_logg3d(1)
     descriptor.initialise(0).eval()
     routes = [load_sequence(weights_sequences[name]) for name in ("wt1", "wv1")]
     setup = TrainingSetup(
         family="logg3d_net", entry={}, training_sequences=[], validation_sequences=["wt1", "wv1"], eval_every=1,
         patience=1, checkpoint_every=1, exclusion_frames=5, revisit_radius_m=1.0, wrong_far_m=5.0,
-        data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wa"}, "wv1": {"world": "wa"}}},
+        data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wa"}, "wv1": {"world": "wb"}}},
     )  # fmt: skip
-    features = [descriptor.extract([r.scans.load(k) for k in range(len(r))], 1)[0] for r in routes]
-    positions = [planar_poses(r.keyframes, "ref")[:, :2] for r in routes]
-    pooled = brute_force_recall(np.concatenate(features), np.concatenate(positions), 5, 1.0)
-    alone = [brute_force_recall(f, p, 5, 1.0) for f, p in zip(features, positions)]
-    assert pooled[0] > sum(n for n, _ in alone)  # the held-out route revisits the other one's places
-    assert held_out_recall(descriptor, routes, setup, 1) == pytest.approx(pooled[1])
-    apart = setup.model_copy(update={"data": {**setup.data, "sequences": {"wt1": {"world": "wa"},
-                                                                          "wv1": {"world": "wb"}}}})  # fmt: skip
-    expected = sum(n * recall for n, recall in alone) / sum(n for n, _ in alone)
-    assert held_out_recall(descriptor, routes, apart, 1) == pytest.approx(expected)
+    drives = [(descriptor.extract([r.scans.load(k) for k in range(len(r))], 1)[0],
+               planar_poses(r.keyframes, "ref")[:, :2]) for r in routes]  # fmt: skip
+    alone = [brute_force_within(d, p, 5, 1.0) for d, p in drives]
+    assert held_out_recall(descriptor, routes, setup, 1) == pytest.approx(sum(h for h, _ in alone) / sum(
+        n for _, n in alone))  # fmt: skip
+    bridge = {"worlds": ["wa"], "positive_max_m": 2.0}
+    one_bridge = {**setup.data, "sequences": {"wt1": {"world": "wa"}, "wv1": {"world": "wa"}}, "bridge": bridge}
+    hits, answerable = brute_force_cross(drives[1], drives[0], 2.0)
+    assert answerable > 0 and 0 < hits < answerable  # a case the radius and the ranking both decide
+    crossed = held_out_recall(descriptor, routes, setup.model_copy(update={"data": one_bridge}), 1)
+    assert crossed == pytest.approx(hits / answerable)
+    two_bridges = {**one_bridge, "sequences": setup.data["sequences"], "bridge": {**bridge, "worlds": ["wa", "wb"]}}
+    assert np.isnan(held_out_recall(descriptor, routes, setup.model_copy(update={"data": two_bridges}), 1))
 
 
 def outdoor_config(default_config: dict) -> dict:
@@ -245,6 +262,8 @@ def test_the_outdoor_overlay_trains_and_selects_on_bridge_worlds_only(default_co
     for world in setup.data["worlds"].values():
         assert BridgeWorldConfig.model_validate(world).seed != config.transfer.world.seed  # not Table VI's bridge
     assert setup.data["bridge"]["drive"] == config.transfer.drive.model_dump()
+    assert setup.data["bridge"]["worlds"] == ["oa", "ob", "oc", "ov"]
+    assert setup.data["bridge"]["positive_max_m"] == config.transfer.anchors.positive_max_m
     # Only the worlds change: the family's training keys are the default's.
     assert setup.entry == training_setup(validate_config(yaml.safe_load((ROOT / "config" / "config.yaml")
                                                                         .read_text())), "minkloc3d_v2").entry

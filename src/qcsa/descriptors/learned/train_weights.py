@@ -49,7 +49,7 @@ from qcsa.descriptors.learned.training import ResumePoints, Validation, train
 from qcsa.descriptors.learned.training_config import TrainingSetup
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import Sequence, load_sequence, planar_poses
-from qcsa.scores import retrieval_quality, score_matrix, top_m
+from qcsa.scores import cross_score_matrix, retrieval_quality, score_matrix, top_m
 
 #: Metres between the frames of two training worlds in the pooled positions: their keyframes are never positives.
 WORLD_SEPARATION_M = 1.0e6
@@ -67,31 +67,56 @@ def training_positions(sequence: Sequence, setup: TrainingSetup) -> np.ndarray:
 def held_out_recall(
     descriptor: LearnedDescriptor, sequences: list[Sequence], setup: TrainingSetup, threads: int
 ) -> float:
-    """Recall@1 of top-1 retrieval over each world's held-out routes, pooled over their revisit queries; NaN if
-    none has a revisit.
+    """Recall@1 of top-1 retrieval on the held-out routes, pooled over their revisit queries; NaN if none has one.
 
-    The routes of one world are joined in config order into one sequence and retrieved within it as the
-    retrieval table does (:func:`qcsa.scores.retrieval_quality`): a keyframe queries every keyframe at least
-    ``exclusion_frames`` before it, i.e. the earlier routes of its world and its own route's past. One route
-    per world is within-sequence retrieval; several let one-way drives (a bridge) revisit each other.
+    A route of a library world is retrieved within itself, as the retrieval table does
+    (:func:`qcsa.scores.retrieval_quality`: ``exclusion_frames``, ``revisit_radius_m``). The drives of a bridge
+    world are one-way, so there each drive after the first queries the world's earlier held-out drives
+    (cross-sequence, as Table VI's anchors), a query counting when some of their keyframes lies within
+    ``transfer.anchors.positive_max_m`` (the HeLiPR protocol's positive distance, ``data["bridge"]``).
     """
-    worlds: dict[str, list[Sequence]] = {}
+    bridge = setup.data.get("bridge", {})
+    earlier_drives: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    hits, queries = 0, 0
     for sequence in sequences:
-        worlds.setdefault(setup.data["sequences"][sequence.name]["world"], []).append(sequence)
-    hits, queries = 0.0, 0
-    for routes in worlds.values():
-        scans = (route.scans.load(k) for route in routes for k in range(len(route)))
-        descriptors, _ = descriptor.extract(scans, threads)
-        scores, _ = score_matrix(descriptor, descriptors, setup.exclusion_frames)
-        top1 = top_m(scores, 1)[0][:, 0]
-        positions = np.concatenate([planar_poses(route.keyframes, "ref")[:, :2] for route in routes])
-        quality = retrieval_quality(
-            positions, top1, setup.exclusion_frames, setup.revisit_radius_m, setup.wrong_far_m
-        )
-        if quality.revisit_queries:
-            hits += quality.recall_at_1 * quality.revisit_queries
-            queries += quality.revisit_queries
+        descriptors, _ = descriptor.extract((sequence.scans.load(k) for k in range(len(sequence))), threads)
+        positions = planar_poses(sequence.keyframes, "ref")[:, :2]
+        world = setup.data["sequences"][sequence.name]["world"]
+        if world in bridge.get("worlds", ()):
+            earlier = earlier_drives.setdefault(world, [])
+            if earlier:
+                found, answerable = _cross_drive_hits(descriptor, descriptors, positions, earlier,
+                                                      bridge["positive_max_m"])  # fmt: skip
+                hits, queries = hits + found, queries + answerable
+            earlier.append((descriptors, positions))
+        else:
+            scores, _ = score_matrix(descriptor, descriptors, setup.exclusion_frames)
+            top1 = top_m(scores, 1)[0][:, 0]
+            quality = retrieval_quality(
+                positions, top1, setup.exclusion_frames, setup.revisit_radius_m, setup.wrong_far_m
+            )
+            if quality.revisit_queries:
+                hits += round(quality.recall_at_1 * quality.revisit_queries)
+                queries += quality.revisit_queries
     return hits / queries if queries else float("nan")
+
+
+def _cross_drive_hits(
+    descriptor: LearnedDescriptor,
+    descriptors: np.ndarray,
+    positions: np.ndarray,
+    earlier: list[tuple[np.ndarray, np.ndarray]],
+    radius_m: float,
+) -> tuple[int, int]:
+    """(hits, answerable queries) of a drive's keyframes retrieving, top-1, among the earlier drives' keyframes:
+    answerable when one of them lies within ``radius_m`` (metres, planar), a hit when the top-1 does."""
+    database = np.concatenate([d for d, _ in earlier])
+    database_positions = np.concatenate([p for _, p in earlier])
+    scores, _ = cross_score_matrix(descriptor, descriptors, database)
+    offset = np.linalg.norm(database_positions[np.argmin(scores, axis=1)] - positions, axis=1)
+    nearest = np.linalg.norm(positions[:, None, :] - database_positions[None, :, :], axis=2).min(axis=1)
+    answerable = nearest <= radius_m
+    return int((offset[answerable] <= radius_m).sum()), int(answerable.sum())
 
 
 def train_family_weights(

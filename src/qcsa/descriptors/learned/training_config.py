@@ -101,10 +101,12 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
         "simulation": config.simulation.model_dump(include={"lidar", "route", "odometry"}),
         "keyframes": config.keyframes.model_dump(),
     }
-    if spec.route_names("bridge"):  # outdoor worlds: driven and keyframed as the transfer sequences are
+    if spec.route_names("bridge"):  # outdoor worlds: driven, keyframed and validated as the transfer sequences are
         data["bridge"] = {
+            "worlds": [name for name, world in spec.worlds.items() if world.kind == "bridge"],
             "drive": config.transfer.drive.model_dump(),
             "trajectory_spacing_m": config.transfer.anchors.trajectory_spacing_m,
+            "positive_max_m": config.transfer.anchors.positive_max_m,
         }
     return TrainingSetup(
         family=family,
