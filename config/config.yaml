@@ -570,6 +570,9 @@ weights_training:
   # in the opposite heading (53 %, 47 %), as on lib01-05 (17-55 %); routes with same-heading revisits only (seeds
   # 451, 452) are too easy to select on (an untrained OverlapTransformer reached recall@1 0.968 on them).
   validation: [wv01, wv02]
+  # Two keyframes of one training route are positives only when at least this many keyframes apart (0: any two
+  # within the family's positive_m, the shipped runs' setting; the outdoor overlay: retrieval.exclusion_frames).
+  positive_min_gap_frames: 0
   # Validation every this many optimiser steps (and at step 0, the untrained network).
   eval_every: 200
   # Stop after this many validations in a row without a new best recall@1; the checkpoint is the best one's.

@@ -22,7 +22,8 @@ weights_training:
     ob: {kind: bridge, seed: 2011, world: {span_length_m: 30.0, length_m: 450.0, lamps_per_span: 2, n_signs: 10}}
     oc: {kind: bridge, seed: 3011, world: {span_length_m: 20.0, lanes_per_direction: 3, n_gantries: 3}}
     ov: {kind: bridge, seed: 4011, world: {span_length_m: 35.0, length_m: 420.0, n_landmarks: 6}}
-  # Drives (the keys of a transfer.routes entry): lane centres -2.15, -5.65 (and -9.15 with three lanes).
+  # Drives (the keys of a transfer.routes entry): lane centres -2.15, -5.65 (and -9.15 with three lanes). Each
+  # training bridge has two drives less than 1 m apart (-2.15 / -2.6 or -5.2 / -5.65): positives at 1 m.
   sequences:
     wt01: null
     wt02: null
@@ -46,7 +47,7 @@ weights_training:
            speed_variation: 0.2, vehicles: 6, parked_vehicles: 3}
     bt07: {world: oc, seed: 507, lane_offset_m: -2.15, start_m: 10.0, length_m: 370.0, speed_mps: 12.0,
            speed_variation: 0.25, vehicles: 18, parked_vehicles: 1}
-    bt08: {world: oc, seed: 508, lane_offset_m: -9.15, start_m: 20.0, length_m: 360.0, speed_mps: 10.0,
+    bt08: {world: oc, seed: 508, lane_offset_m: -2.6, start_m: 20.0, length_m: 360.0, speed_mps: 10.0,
            speed_variation: 0.2, vehicles: 10, parked_vehicles: 2}
     bt09: {world: oc, seed: 509, lane_offset_m: -5.65, start_m: 5.0, length_m: 380.0, speed_mps: 14.0,
            speed_variation: 0.15, vehicles: 22, parked_vehicles: 0}
@@ -58,6 +59,11 @@ weights_training:
     bv02: {world: ov, seed: 511, lane_offset_m: -2.6, start_m: 20.0, length_m: 380.0, speed_mps: 10.0,
            speed_variation: 0.25, vehicles: 20, parked_vehicles: 2}
   validation: [bv01, bv02]
+  # Positives are revisits (= retrieval.exclusion_frames): on a one-way drive only other drives' keyframes. With
+  # 0, 82 % of the positive pairs within 1 m (71 % within 3 m) were a drive's own neighbouring keyframes, which
+  # share its traffic snapshot: MinkLoc3Dv2's training loss fell (0.36 -> 0.18 in 400 steps) while held-out
+  # recall@1 stayed at its untrained 0.03-0.04.
+  positive_min_gap_frames: 25
   # Schedule of this protocol's runs (one session's budget): validation every 100 steps, stop after 4 without a
   # new best; OverlapTransformer (6-7 s per step on one core) at most 600 steps (its library run's best was step
   # 200), MinkLoc3Dv2 the library run's 3000, LoGG3D-Net the default's.

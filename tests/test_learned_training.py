@@ -53,6 +53,23 @@ def test_place_batches_are_far_apart_places_of_mutual_positives():
     assert (LINE.distance[batch[:, 0], batch[:, 1]] <= 1.0).all()
 
 
+def test_a_route_s_near_frames_are_no_positives_with_a_gap():
+    """Two drives along one line, 0.3 m apart laterally, keyframes every 0.5 m: with a 4-frame gap, a keyframe's
+    positives within 1 m are the other drive's three nearest keyframes only (its own neighbours are 1-2 frames
+    away); with no gap, its own neighbours too."""
+    x = np.arange(0.0, 10.0, 0.5)
+    positions = np.concatenate([np.column_stack([x, np.zeros(20)]), np.column_stack([x, np.full(20, 0.3)])])
+    routes = np.repeat([0, 1], 20)
+    gapped = Places(positions, routes, min_gap=4).positive(1.0)
+    assert np.flatnonzero(gapped[10]).tolist() == [29, 30, 31]  # drive 1's keyframes at x = 4.5, 5.0, 5.5
+    assert np.flatnonzero(Places(positions).positive(1.0)[10]).tolist() == [8, 9, 11, 12, 29, 30, 31]
+    # A route revisiting its own place counts once the frames are far enough apart.
+    loop = Places(np.zeros((6, 2)), np.zeros(6, dtype=int), min_gap=3).positive(1.0)
+    assert np.flatnonzero(loop[0]).tolist() == [3, 4, 5]
+    with pytest.raises(ValueError, match="contiguous"):
+        Places(positions, np.tile([0, 1], 20), min_gap=4)
+
+
 def test_triplet_and_quadruplet_loss_by_hand():
     # query 0; positives at squared distance 0.04 and 0.25 (hardest); negatives 1, 4, 0.09; other negative.
     e = torch.tensor([[0.0, 0.0], [0.2, 0.0], [0.0, 0.5], [1.0, 0.0], [0.0, 2.0], [0.3, 0.0], [1.0, 1.0]])

@@ -127,7 +127,8 @@ def test_the_written_checkpoint_loads_strictly_and_matches_its_card(tmp_path, we
     entry = {"kind": "logg3d_net", "params": params}
     setup = TrainingSetup(
         family="logg3d_net", entry=entry, training_sequences=["wt1", "wt2"], validation_sequences=["wv1"],
-        eval_every=2, patience=5, checkpoint_every=2, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
+        positive_min_gap_frames=0, eval_every=2, patience=5, checkpoint_every=2, exclusion_frames=25,
+        revisit_radius_m=1.0, wrong_far_m=5.0,
         data={"worlds": {"tiny": {}}, "sequences": {name: {"world": "tiny"} for name in ("wt1", "wt2", "wv1")}},
     )  # fmt: skip
     weights, card_path = tmp_path / "weights" / "logg3d_net.pt", tmp_path / "weights" / "logg3d_net.json"
@@ -178,8 +179,8 @@ def test_keyframes_of_two_worlds_are_never_positives(weights_sequences):
     """Routes of different worlds share coordinates but not places: the pooled frame keeps them apart."""
     sequence = load_sequence(weights_sequences["wt1"])
     setup = TrainingSetup(
-        family="logg3d_net", entry={}, training_sequences=["wt1"], validation_sequences=[], eval_every=1, patience=1,
-        checkpoint_every=1, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
+        family="logg3d_net", entry={}, training_sequences=["wt1"], validation_sequences=[], positive_min_gap_frames=0,
+        eval_every=1, patience=1, checkpoint_every=1, exclusion_frames=25, revisit_radius_m=1.0, wrong_far_m=5.0,
         data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wb"}}},
     )  # fmt: skip
     in_wb = training_positions(sequence, setup)
@@ -227,8 +228,9 @@ def test_held_out_recall_retrieves_library_routes_alone_and_bridge_drives_across
     descriptor.initialise(0).eval()
     routes = [load_sequence(weights_sequences[name]) for name in ("wt1", "wv1")]
     setup = TrainingSetup(
-        family="logg3d_net", entry={}, training_sequences=[], validation_sequences=["wt1", "wv1"], eval_every=1,
-        patience=1, checkpoint_every=1, exclusion_frames=5, revisit_radius_m=1.0, wrong_far_m=5.0,
+        family="logg3d_net", entry={}, training_sequences=[], validation_sequences=["wt1", "wv1"],
+        positive_min_gap_frames=0, eval_every=1, patience=1, checkpoint_every=1, exclusion_frames=5,
+        revisit_radius_m=1.0, wrong_far_m=5.0,
         data={"worlds": {"wa": {}, "wb": {}}, "sequences": {"wt1": {"world": "wa"}, "wv1": {"world": "wb"}}},
     )  # fmt: skip
     drives = [(descriptor.extract([r.scans.load(k) for k in range(len(r))], 1)[0],
@@ -262,7 +264,7 @@ def test_the_outdoor_overlay_trains_and_selects_on_bridge_worlds_only(default_co
     for world in setup.data["worlds"].values():
         assert BridgeWorldConfig.model_validate(world).seed != config.transfer.world.seed  # not Table VI's bridge
     assert setup.data["bridge"]["drive"] == config.transfer.drive.model_dump()
-    assert setup.data["bridge"]["worlds"] == ["oa", "ob", "oc", "ov"]
+    assert setup.data["bridge"]["worlds"] == ["oa", "ob", "oc", "ov"] and setup.positive_min_gap_frames == 25
     assert setup.data["bridge"]["positive_max_m"] == config.transfer.anchors.positive_max_m
     # Only the worlds change: the family's training keys are the default's.
     assert setup.entry == training_setup(validate_config(yaml.safe_load((ROOT / "config" / "config.yaml")

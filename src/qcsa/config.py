@@ -774,7 +774,8 @@ class WeightsTrainingConfig(Section):
 
     ``validation`` names the held-out routes (recall@1 every ``eval_every``
     steps; the run stops after ``patience`` evaluations without a new best);
-    the other routes are trained on. ``training.<family>`` replaces keys of
+    the other routes are trained on, two keyframes of one route being
+    positives only when ``positive_min_gap_frames`` or more keyframes apart. ``training.<family>`` replaces keys of
     ``descriptors.<family>.params.training`` for this run (``steps``: the most
     steps). A resume checkpoint is written every ``checkpoint_every`` steps.
     """
@@ -783,6 +784,7 @@ class WeightsTrainingConfig(Section):
     worlds: Annotated[dict[Name, WeightsWorldSpec], Field(min_length=1)]
     sequences: Annotated[dict[Name, WeightsRouteSpec | WeightsBridgeRouteSpec], Field(min_length=2)]
     validation: Annotated[list[Name], Field(min_length=1)]
+    positive_min_gap_frames: NonNegativeInt
     eval_every: PositiveInt
     patience: PositiveInt
     checkpoint_every: PositiveInt

@@ -137,10 +137,13 @@ def train_family_weights(
     validation = [load_sequence(sequence_dirs[name]) for name in setup.validation_sequences]
     scans = [lambda s=s, k=k: s.scans.load(k) for s in training for k in range(len(s))]
     positions = np.concatenate([training_positions(s, setup) for s in training])
+    routes = np.concatenate([np.full(len(s), i) for i, s in enumerate(training)])
     result = train(
         descriptor,
         scans,
         positions,
+        routes=routes,
+        positive_min_gap=setup.positive_min_gap_frames,
         threads=threads,
         progress=progress,
         validation=Validation(

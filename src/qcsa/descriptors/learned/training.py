@@ -61,18 +61,37 @@ class TrainingDataError(ValueError):
 
 @dataclass(frozen=True)
 class Places:
-    """Reference positions (N, 2) of the pooled training keyframes, metres, and the pairwise distances."""
+    """Reference positions (N, 2) of the pooled training keyframes, metres, and the pairwise distances.
+
+    With ``routes`` ((N,) route index of each keyframe; a route's keyframes contiguous and in time order) and
+    ``min_gap`` > 0, two keyframes of one route are positives only when at least ``min_gap`` keyframes apart
+    (revisits, as the evaluation counts them), so that a drive's next scan, which sees the same passing
+    traffic, is no positive; keyframes of different routes are positives by distance alone.
+    """
 
     positions: np.ndarray
+    routes: np.ndarray | None = None
+    min_gap: int = 0
 
     def __post_init__(self):
         difference = self.positions[:, None, :] - self.positions[None, :, :]
         object.__setattr__(self, "distance", np.hypot(difference[..., 0], difference[..., 1]))
+        if self.min_gap > 0:
+            if self.routes is None or len(self.routes) != len(self.positions):
+                raise ValueError("min_gap needs the route of every keyframe")
+            names, first, inverse = np.unique(self.routes, return_index=True, return_inverse=True)
+            if np.count_nonzero(np.diff(self.routes)) != len(names) - 1:
+                raise ValueError("the keyframes of each route must be contiguous")
+            frames = np.arange(len(self.routes)) - first[inverse]
+            near_in_time = np.abs(frames[:, None] - frames[None, :]) < self.min_gap
+            object.__setattr__(self, "too_close", (inverse[:, None] == inverse[None, :]) & near_in_time)
 
     def positive(self, radius_m: float) -> np.ndarray:
-        """(N, N) bool: other keyframes within ``radius_m``."""
+        """(N, N) bool: other keyframes within ``radius_m`` (and, with ``min_gap``, not a route's near frames)."""
         mask = self.distance <= radius_m
         np.fill_diagonal(mask, False)
+        if self.min_gap > 0:
+            mask &= ~self.too_close
         return mask
 
     def negative(self, radius_m: float) -> np.ndarray:
@@ -241,12 +260,15 @@ def train(
     progress: bool = True,
     validation: Validation | None = None,
     resume: ResumePoints | None = None,
+    routes: np.ndarray | None = None,
+    positive_min_gap: int = 0,
 ) -> TrainingResult:
     """Train ``descriptor``'s network in place for at most its ``training.steps``.
 
     ``scans[i]`` loads keyframe i (sensor-frame points, metres), ``positions``
     (N, 2) are the reference positions of the same keyframes in one world
-    frame. Inputs are prepared once per keyframe as the batches reach them,
+    frame; ``routes`` and ``positive_min_gap`` keep a route's near frames from
+    being positives (:class:`Places`). Inputs are prepared once per keyframe as the batches reach them,
     ``threads`` keyframes at a time; the forward and backward passes run on one
     torch thread, so the trained weights are bit-identical for every ``threads``
     (:mod:`qcsa.descriptors.learned.threads`). With ``validation`` the run
@@ -257,7 +279,7 @@ def train(
     cfg = descriptor.training
     if len(scans) != len(positions):
         raise ValueError(f"{len(scans)} scans for {len(positions)} positions")
-    places = Places(np.asarray(positions, dtype=np.float64))
+    places = Places(np.asarray(positions, dtype=np.float64), routes, positive_min_gap)
     rng = np.random.default_rng(cfg.seed)
     with one_torch_thread(), worker_pool(threads) as pool:
         network = descriptor.initialise(cfg.seed)

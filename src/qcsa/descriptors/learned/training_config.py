@@ -72,6 +72,7 @@ class TrainingSetup(BaseModel):
     entry: dict[str, Any]
     training_sequences: list[str]
     validation_sequences: list[str]
+    positive_min_gap_frames: int
     eval_every: int
     patience: int
     checkpoint_every: int
@@ -113,6 +114,7 @@ def training_setup(config: PipelineConfig, family: str) -> TrainingSetup:
         entry=entry,
         training_sequences=spec.training_sequences,
         validation_sequences=spec.validation,
+        positive_min_gap_frames=spec.positive_min_gap_frames,
         eval_every=spec.eval_every,
         patience=spec.patience,
         checkpoint_every=spec.checkpoint_every,
