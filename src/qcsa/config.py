@@ -775,9 +775,10 @@ class WeightsTrainingConfig(Section):
     ``validation`` names the held-out routes (recall@1 every ``eval_every``
     steps; the run stops after ``patience`` evaluations without a new best);
     the other routes are trained on, two keyframes of one route being
-    positives only when ``positive_min_gap_frames`` or more keyframes apart. ``training.<family>`` replaces keys of
-    ``descriptors.<family>.params.training`` for this run (``steps``: the most
-    steps). A resume checkpoint is written every ``checkpoint_every`` steps.
+    positives only when ``positive_min_gap_frames`` or more keyframes apart.
+    ``training.<family>`` replaces keys of ``descriptors.<family>.params.training``
+    for this run (``steps``: the most steps). A resume checkpoint is written
+    every ``checkpoint_every`` steps.
     """
 
     weights_dir: str
