@@ -464,8 +464,8 @@ descriptors:
     # Constructor arguments.
     params:
       # Checkpoint file, loaded strictly (released: the KITTI / MulRan .pth files), or null = train on training_sequences.
-      weights: null
-      # Once shipped (snakemake -j2 train_weights; not yet): weights: weights/logg3d_net.pt
+      # Default: the shipped checkpoint (snakemake -j2 --configfile config/weights_logg3d.yaml -- weights/logg3d_net.pt; card and curves beside it).
+      weights: weights/logg3d_net.pt
       # Voxel size, metres; features x, y, z and intensity (0: the embedded scans have none). Budget deviation: released 0.10 m, ~12,900 voxels per lib01 scan, 299 ms/scan on 2 threads, i.e. 14 min of extraction over the 2879 library and bridge keyframes of `all`; 0.5 m: ~1,500 voxels, 37 ms/scan, 1.8 min (benchmarks/bench_learned.py --logg3d-voxels).
       voxel_m: 0.5
       # Scans per forward pass in the extraction.

@@ -29,7 +29,7 @@ descriptors:
   overlap_transformer:
     params: {weights: null, width: 90, batch_size: 32, training: {steps: 2, positives: 2, negatives: 2}}
   logg3d_net:
-    params: {voxel_m: 2.0, batch_size: 32, training: {steps: 2}}
+    params: {weights: null, voxel_m: 2.0, batch_size: 32, training: {steps: 2}}
   minkloc3d_v2:
     params: {weights: null, n_points: 128, batch_size: 32, training: {steps: 2, places: 2}}
 # Two values per sweep keep the job count small (the default has five deltas and three horizons).
