@@ -35,9 +35,8 @@ def test_the_three_families_are_registered_learned_and_configured():
     for name in FAMILIES:
         assert issubclass(BUILTINS[name], LearnedDescriptor)
         descriptor = build_descriptor(name, default_params(name))
-        shipped = {"minkloc3d_v2": "weights/minkloc3d_v2.pt", "overlap_transformer": "weights/overlap_transformer.pt"}
-        shipped = shipped.get(name)  # the default loads the shipped file
-        assert descriptor.weights == shipped and descriptor.threads == 2
+        # The default loads the shipped file.
+        assert descriptor.weights == f"weights/{name}.pt" and descriptor.threads == 2
     assert BUILTINS["overlap_transformer"].metric == "euclidean"
     assert BUILTINS["logg3d_net"].metric == "cosine"
     assert BUILTINS["minkloc3d_v2"].metric == "cosine"  # the similarity its smooth-AP loss ranks by
@@ -127,6 +126,7 @@ def test_distances_are_the_family_metric_with_nan_yaw(family):
 
 def test_null_weights_without_training_sequences_fail_config_validation(default_config):
     default_config["training_sequences"] = []
+    default_config["descriptors"]["logg3d_net"]["params"]["weights"] = None
     for route in ("train01", "train02", "train03"):
         default_config["simulation"]["routes"].pop(route)
     with pytest.raises(ConfigError, match=r"weights: null.*training_sequences.*empty"):

@@ -233,7 +233,8 @@ def test_table_vi_plans_imports_and_no_simulated_bridge(imported):
     assert "Params have changed since last execution" in log
     # Thresholds from the library: its sequences and the calibration on all of them are part of Table VI's DAG.
     default = validate_config(merged())
-    assert counts["simulate_sequence"] == len(default.sequences) + len(default.training_sequences)
+    # Every learned family of the default loads its shipped file: no training route is simulated.
+    assert counts["simulate_sequence"] == len(default.sequences)
     assert counts["calibration"] == len(default.descriptors)
 
 
