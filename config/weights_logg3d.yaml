@@ -1,5 +1,6 @@
-# The training run of the shipped LoGG3D-Net checkpoint, weights/logg3d_net.pt (weights/README.md): the default
-# library worlds and schedule, with two changes found by probes on the held-out routes (wv01, wv02):
+# The training run of the shipped LoGG3D-Net checkpoint, weights/logg3d_net.pt (weights/README.md, "the shipped
+# run"): the default library worlds and schedule, with revisit-only positives and OverlapTransformer's places,
+# capped at 3000 steps (it early-stopped at 2800 and kept step 1800):
 #
 #   snakemake -j2 --configfile config/weights_logg3d.yaml -- weights/logg3d_net.pt
 #
