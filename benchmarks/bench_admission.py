@@ -21,7 +21,7 @@ import yaml
 
 from qcsa.admission.qcsa import query_segments
 from qcsa.calibration import LlrMap
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 ROOT = Path(__file__).resolve().parents[1]
 

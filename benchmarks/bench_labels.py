@@ -6,8 +6,8 @@ loop pairs, clusters and segments of a long warehouse or library shift. Per N, o
 runs, with the default config's labels, retrieval and aliasing values:
 
 * labels: ``qcsa.labels.labels_from_keyframes`` (loop pairs, motion clusters, segments);
-* retrieval: ``qcsa.scores.retrieval_quality`` with a random top-1 per query (the dataset and retrieval tables'
-  recall@1 and wrong-far rate).
+* retrieval: ``qcsa.scores.retrieval.retrieval_quality`` with a random top-1 per query (the dataset and retrieval
+  tables' recall@1 and wrong-far rate).
 
 It prints wall seconds, the peak of numpy allocations during the stage (tracemalloc) and the process's peak
 resident set (ru_maxrss), the loop pairs and segments found, and the growth exponent of time vs N
@@ -61,7 +61,7 @@ def measure(n: int) -> dict:
     from qcsa.config import AliasingConfig, LabelsConfig, RetrievalConfig
     from qcsa.io.sequence import keyframe_table
     from qcsa.labels import labels_from_keyframes
-    from qcsa.scores import retrieval_quality
+    from qcsa.scores.retrieval import retrieval_quality
 
     config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
     labels_config = LabelsConfig.model_validate(config["labels"])

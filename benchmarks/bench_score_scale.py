@@ -10,7 +10,7 @@ segments are the lap pairs (the labels stage's own N x N construction is not wha
 Per N, one subprocess (one thread) runs, with the default config's retrieval, qcsa, sweeps, labels, llr_tests
 and scores values:
 
-* scores: ``qcsa.scores.paths_score_file`` ("paths") or ``score_matrix`` + ``ScoreFile.from_matrix`` ("dense");
+* scores: ``qcsa.scores.compute.paths_score_file`` ("paths") or ``score_matrix`` + ``ScoreFile.from_matrix`` ("dense");
 * calibration: ``qcsa.calibration.calibration_samples``, ``calibration_sequence``, ``fit_fold_maps`` and
   ``calibrate_fold`` (the sequence calibrates a fold
   for itself under another name: in-sample, for timing only);
@@ -110,7 +110,8 @@ def child(n: int, storage: str) -> dict:
     from qcsa.calibration import calibrate_fold, calibration_samples, calibration_sequence, fit_fold_maps
     from qcsa.config import LabelsConfig, SeqSlamConfig
     from qcsa.descriptors.registry import build_descriptor
-    from qcsa.scores import ScoreFile, paths_score_file, score_blocks, score_matrix
+    from qcsa.scores.compute import paths_score_file, score_blocks, score_matrix
+    from qcsa.scores.storage import ScoreFile
 
     config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
     retrieval, qcsa, scores_config = config["retrieval"], config["qcsa"], config["scores"]

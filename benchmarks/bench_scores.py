@@ -2,7 +2,7 @@
 
 For N keyframes per family (default 1000: descriptors of a few synthetic scans with
 the default config's parameters, turned by random yaw steps), times
-``qcsa.scores.score_matrix`` (the configured exclusion; only the valid past is
+``qcsa.scores.compute.score_matrix`` (the configured exclusion; only the valid past is
 scored) and the family's ``pair_distance`` over a random sample of valid pairs,
 extrapolates the loop to all valid pairs and prints the ratio.
 
@@ -20,7 +20,7 @@ import yaml
 
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.descriptors.ring_pp import RingPP
-from qcsa.scores import score_matrix
+from qcsa.scores.compute import score_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -664,7 +664,7 @@ pgo:
   # Levenberg-Marquardt budget of nonlinear function evaluations.
   max_evaluations: 30
 
-# Beyond the paper: the same factors under robust back ends (qcsa.robust_backends; the pgo noise above).
+# Beyond the paper: the same factors under robust back ends (qcsa.pgo.robust_backends; the pgo noise above).
 robust_backends:
   # Factor policies studied.
   policies: [qcsa, top1, seqslam]
@@ -905,7 +905,7 @@ transfer:
     positive_max_m: 7.5
     # An anchor pair is a hard negative (for HN-acc) when that distance exceeds this, metres.
     hard_negative_min_m: 20.0
-  # The evaluation (qcsa.transfer_evaluation). No threshold here: LLR maps and a_delta are the library's fit on all
+  # The evaluation (qcsa.transfer.evaluation). No threshold here: LLR maps and a_delta are the library's fit on all
   # evaluation sequences, delta/horizon/directions/representatives qcsa's, the SPRT llr_tests', the gate gate's.
   evaluation:
     # How QCSA's segments step from a query anchor and its retrieved database anchor (the paper leaves it open):

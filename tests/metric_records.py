@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from qcsa.diagnostics.harm import HarmCounts
-from qcsa.metrics import FactorCounts, MeasurementCheck, MetricsRecord, SequenceMetrics
+from qcsa.metrics.counts import FactorCounts, MeasurementCheck
+from qcsa.metrics.harm import HarmCounts
+from qcsa.metrics.record import MetricsRecord, SequenceMetrics
 
 ZERO_COUNTS = FactorCounts(0, 0, 0, 0, 0, 0)
 

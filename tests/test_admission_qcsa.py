@@ -5,7 +5,7 @@ import pytest
 
 from qcsa.admission.qcsa import representative_table, suppressed_insertion
 from qcsa.calibration import LlrMap
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 
 def test_suppression_hand_computed():

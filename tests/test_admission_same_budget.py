@@ -17,7 +17,8 @@ from qcsa.admission.same_budget import (
     sparse_top1,
 )
 from qcsa.config import DiagnosticsConfig, validate_subset
-from qcsa.metrics import FactorCounts, MeasurementCheck, MetricsRecord
+from qcsa.metrics.counts import FactorCounts, MeasurementCheck
+from qcsa.metrics.record import MetricsRecord
 from qcsa.report.lib_sparse import lib_sparse_rows
 from qcsa.report.same_budget import (
     SAME_BUDGET_COLUMNS,

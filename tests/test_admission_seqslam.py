@@ -17,7 +17,8 @@ from qcsa.admission.seqslam import (
 from qcsa.admission.top1 import top1_proposals
 from qcsa.config import SeqSlamConfig
 from qcsa.gate.cache import gate_requests
-from qcsa.scores import ScoreFile, exclusion_mask
+from qcsa.scores.compute import exclusion_mask
+from qcsa.scores.storage import ScoreFile
 
 
 def seqslam_config(**overrides) -> SeqSlamConfig:

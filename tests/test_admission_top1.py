@@ -13,23 +13,15 @@ from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_pro
 from qcsa.admission.storage import TableFormatError
 from qcsa.admission.top1 import top1_proposals, top1_selection
 from qcsa.config import PgoConfig
-from qcsa.diagnostics.harm import HarmCounts
 from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table
 from qcsa.gate.cache import cache_key, gate_requests, run_gate, scans_digest
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import (
-    FactorCounts,
-    MeasurementCheck,
-    MetricsRecord,
-    SequenceMetrics,
-    ate_xy_rmse,
-    factor_counts,
-    measurement_check,
-    query_groups,
-    read_metrics,
-    write_metrics,
-)
-from qcsa.pgo_evaluation import optimise_sequence
+from qcsa.metrics.counts import FactorCounts, MeasurementCheck, factor_counts, measurement_check, query_groups
+from qcsa.metrics.harm import HarmCounts
+from qcsa.metrics.record import MetricsRecord, SequenceMetrics, read_metrics, write_metrics
+from qcsa.metrics.trajectory import ate_xy_rmse
+from qcsa.pgo.evaluation import optimise_sequence
+from qcsa.pgo.trajectories import read_trajectories, trajectory_rows, write_trajectories
 from qcsa.poses import reference_relative_poses, se2_integrate
 from qcsa.report.icp_dependence import AUDIT_ROWS, icp_dependence_rows
 from qcsa.report.lib_sparse import (
@@ -40,8 +32,7 @@ from qcsa.report.lib_sparse import (
     lib_sparse_latex,
     lib_sparse_rows,
 )
-from qcsa.scores import ScoreFile
-from qcsa.trajectory_table import read_trajectories, trajectory_rows, write_trajectories
+from qcsa.scores.storage import ScoreFile
 from tests.metric_records import ate_values, record
 from tests.test_gate import ListScans, gate_config, library_scene, scan_at
 

@@ -48,7 +48,7 @@ rule top2_proposals:
         import pandas as pd
         from qcsa.admission.proposals import write_proposals
         from qcsa.admission.top1 import top1_proposals
-        from qcsa.scores import ScoreFile
+        from qcsa.scores.storage import ScoreFile
 
         tables = []
         for path in input.scores:

@@ -121,7 +121,7 @@ def test_a_truncated_file_a_resource_function_reads_stops_the_start_naming_it(tm
     import numpy as np
 
     from qcsa.io.files import REBUILD_HINT
-    from qcsa.scores import ScoreFile
+    from qcsa.scores.storage import ScoreFile
 
     results = tmp_path / "results" / "library_test"
     path = {"scores": results / "scores/scan_context_pp/t01.npz",
@@ -188,7 +188,7 @@ def test_a_recorded_transfer_sequence_too_short_for_a_segment_stops_its_import_b
 
 def test_a_transfer_segment_steps_keyframes_or_query_anchors():
     from qcsa.config import AnchorConfig
-    from qcsa.transfer_anchors import minimum_transfer_keyframes
+    from qcsa.transfer.anchors import minimum_transfer_keyframes
 
     anchors = AnchorConfig(trajectory_spacing_m=1.0, query_spacing_m=10.0, database_spacing_m=5.0,
                            positive_max_m=7.5, hard_negative_min_m=20.0)  # fmt: skip

@@ -4,7 +4,7 @@ import pytest
 from qcsa.config import ConfigError, validate_config
 from qcsa.descriptors import Descriptor
 from qcsa.descriptors.registry import BUILTINS, DescriptorKindError, build_descriptor, resolve_kind, validate_params
-from qcsa.scores import score_matrix
+from qcsa.scores.compute import score_matrix
 from tests.plugin_descriptor import RangeHistogram
 
 PLUGIN = "tests.plugin_descriptor:RangeHistogram"

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.workflow

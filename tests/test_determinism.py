@@ -9,7 +9,7 @@ from threadpoolctl import threadpool_limits
 
 from qcsa.descriptors.learned.training import train
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.scores import score_matrix
+from qcsa.scores.compute import score_matrix
 from tests.synthetic_scans import default_params, pillars
 
 # Small batches, so that two threads describe batches side by side; the networks are the released ones.

@@ -16,9 +16,9 @@ from qcsa.diagnostics.ate_attribution import (
     worst_factor_order,
     write_attribution,
 )
-from qcsa.diagnostics.harm import HarmCounts, harm_counts
-from qcsa.metrics import ate_xy_rmse
-from qcsa.pgo import optimize_pose_graph
+from qcsa.metrics.harm import HarmCounts, harm_counts
+from qcsa.metrics.trajectory import ate_xy_rmse
+from qcsa.pgo.graph import optimize_pose_graph
 from qcsa.poses import relative_pose_error, se2_integrate, se2_relative
 from qcsa.report.ate_attribution import ate_attribution_rows
 

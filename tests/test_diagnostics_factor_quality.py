@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from qcsa.diagnostics.factor_quality import correct_measurement, false_factor_kinds, harmful
+from qcsa.metrics.factor_quality import correct_measurement, false_factor_kinds, harmful
 
 
 def _rows(rows):

@@ -25,7 +25,7 @@ from qcsa.diagnostics.funnel import (
 )
 from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS
 from qcsa.labels import ReferenceLabels
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 N = 300
 TOLERANCES = dict(loop_max_distance_m=0.5, loop_max_rotation_deg=12.0, near_miss_m=2.0)

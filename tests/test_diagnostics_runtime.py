@@ -33,7 +33,7 @@ from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS
 from qcsa.labels import motion_clusters
 from qcsa.report.claims import CLAIMS, claim_rows
 from qcsa.report.runtime import runtime_caption, write_runtime_table
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 from tests.synthetic_scans import pillars, rotated
 
 # --------------------------------------------------------------------------- the timed sequence

@@ -23,7 +23,7 @@ from qcsa.io.registry import source_manifest
 from qcsa.io.sources import import_real_sequence, parse_source
 from qcsa.io.trajectory import Trajectory, matrices_to_poses
 from qcsa.provenance import module_provenance
-from qcsa.scores import ScoreFile, ScoreFormatError
+from qcsa.scores.storage import ScoreFile, ScoreFormatError
 from qcsa.sim.generate import simulate_sequence
 from tests.conftest import ROOT
 from tests.test_gate import ListScans, gate_config, library_scene, scan_at

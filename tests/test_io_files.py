@@ -12,7 +12,8 @@ from qcsa.io.errors import QcsaFormatError, SequenceFormatError
 from qcsa.io.files import read_npz, read_parquet, require_columns, write_parquet
 from qcsa.io.sequence import read_keyframes
 from qcsa.labels import LabelsFormatError, ReferenceLabels
-from qcsa.scores import ScoreFile, ScoreFormatError
+from qcsa.pgo.trajectories import TrajectoryFormatError, read_trajectories
+from qcsa.scores.storage import ScoreFile, ScoreFormatError
 
 
 @pytest.fixture
@@ -38,7 +39,7 @@ def truncated(path, tmp_path):
 
 
 def test_every_format_error_is_a_qcsa_format_error():
-    for error in (SequenceFormatError, TableFormatError, GateTableError, LabelsFormatError,
+    for error in (SequenceFormatError, TableFormatError, TrajectoryFormatError, GateTableError, LabelsFormatError,
                   CalibrationFormatError, ScoreFormatError):  # fmt: skip
         assert issubclass(error, QcsaFormatError) and issubclass(error, ValueError)
 
@@ -96,6 +97,7 @@ def test_require_columns_orders_and_names_missing(parquet_file):
         (read_keyframes, "parquet", SequenceFormatError),
         (read_gate_table, "parquet", GateTableError),
         (read_proposals, "parquet", TableFormatError),
+        (read_trajectories, "parquet", TrajectoryFormatError),
         (ReferenceLabels.load, "npz", LabelsFormatError),
         (FoldCalibration.load, "npz", CalibrationFormatError),
         (ScoreFile.load, "npz", ScoreFormatError),

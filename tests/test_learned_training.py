@@ -21,7 +21,8 @@ from qcsa.descriptors.learned.training import (
 from qcsa.descriptors.learned.training_config import QuadrupletTraining, SmoothApTraining
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence, planar_poses
-from qcsa.scores import retrieval_quality, score_matrix, top_m
+from qcsa.scores.compute import score_matrix
+from qcsa.scores.retrieval import retrieval_quality, top_m
 from qcsa.sim.generate import simulate_sequence
 from tests.conftest import ROOT
 from tests.synthetic_scans import default_params, pillars

@@ -8,16 +8,8 @@ from evo.core import metrics as evo_metrics
 from evo.core.trajectory import PoseTrajectory3D
 
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import (
-    FactorCounts,
-    ate_summary,
-    ate_xy_rmse,
-    factor_cluster_pairs,
-    factor_counts,
-    factor_is_true,
-    hard_negative_counts,
-    max_xy_error,
-)
+from qcsa.metrics.counts import FactorCounts, factor_cluster_pairs, factor_counts, factor_is_true, hard_negative_counts
+from qcsa.metrics.trajectory import ate_summary, ate_xy_rmse, max_xy_error
 from qcsa.poses import yaw_to_quaternion
 
 
@@ -135,7 +127,8 @@ def test_ate_summary_and_bad_trajectories():
 
 
 def test_aggregate_sums_counts_and_takes_mean_of_means_and_worst_sequence():
-    from qcsa.metrics import MeasurementCheck, MetricsRecord, SequenceMetrics, aggregate, by_policy
+    from qcsa.metrics.counts import MeasurementCheck
+    from qcsa.metrics.record import MetricsRecord, SequenceMetrics, aggregate, by_policy
 
     def seq(tp, fp, ate):
         return SequenceMetrics(FactorCounts(tp + fp, tp, fp, 4, 10, 10), MeasurementCheck(tp, 1), ate, ate)
@@ -170,5 +163,5 @@ def test_no_table_job_imports_the_pose_graph_optimiser():
     paper_tables = ["dataset", "retrieval", "lib_sparse", "icp_dependence", "qcs_sensitivity", "same_budget",
                     "qcs_ablation"]  # fmt: skip
     for name in paper_tables:
-        assert PACKAGE_DIR / "pgo.py" not in dependency_files(folder / f"{name}_table.py"), name
-    assert PACKAGE_DIR / "pgo.py" in dependency_files(folder / "pgo.py")
+        assert PACKAGE_DIR / "pgo" / "graph.py" not in dependency_files(folder / f"{name}_table.py"), name
+    assert PACKAGE_DIR / "pgo" / "graph.py" in dependency_files(folder / "pgo.py")

@@ -31,10 +31,10 @@ from qcsa.online import (
     KeyframeError,
     PairRequest,
     factor_proposal_rows,
-    select_top_m,
 )
 from qcsa.poses import wrap_angle, yaw_to_quaternion
-from qcsa.scores import ScoreFile, score_matrix, top_m
+from qcsa.scores.compute import score_matrix
+from qcsa.scores.storage import ScoreFile
 from tests.plugin_descriptor import RangeHistogram
 from tests.synthetic_scans import pillars, rotated
 
@@ -190,17 +190,6 @@ def test_streaming_factors_and_z_equal_the_batch(tmp_path):
     n_max, n = SETTINGS.horizon[1], len(table)
     for factor, k in zip(factors, emitted_at, strict=True):
         assert (k is None and factor.anchor > n - n_max) or (k is not None and k - factor.anchor == n_max - 1)
-
-
-def test_top_m_selection_matches_the_batch_top_m():
-    rng = np.random.default_rng(2)
-    for length in (0, 1, 3, 4, 5, 50, 400):
-        row = rng.integers(0, 6, length).astype(np.float32)  # many ties
-        row[rng.random(length) < 0.1] = np.inf
-        for m in (1, 4, 7):
-            expected = np.full(m, -1)  # batch: inf is "none" too; the batch table is min(m, length) wide
-            expected[: min(m, length)] = top_m(row[None], m)[0][0] if length else []
-            np.testing.assert_array_equal(select_top_m(row, m), expected)
 
 
 def test_latency_is_n_max_minus_one_and_finish_flushes(tmp_path):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from qcsa.config import PgoConfig
-from qcsa.metrics import ate_xy_rmse
-from qcsa.pgo import optimize_pose_graph
+from qcsa.metrics.trajectory import ate_xy_rmse
+from qcsa.pgo.graph import optimize_pose_graph
 from qcsa.poses import se2_integrate, se2_relative
 
 PAPER = PgoConfig(odometry_sigma=[0.05, 2.0], loop_sigma=[0.10, 5.0], max_evaluations=30)

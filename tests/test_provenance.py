@@ -81,7 +81,7 @@ def test_config_module_is_not_tracked(tmp_path):
 def test_hash_changes_only_with_imported_code(tmp_path):
     a, b = tmp_path / "a.py", tmp_path / "b.py"
     a.write_text("from qcsa.poses import wrap_angle\n")
-    b.write_text("from qcsa.metrics import ate_xy_rmse\n")
+    b.write_text("from qcsa.metrics.trajectory import ate_xy_rmse\n")
     assert code_hash(a) != code_hash(b)
     # Editing the script itself (Snakemake tracks that) leaves the package hash alone.
     before = code_hash(a)

@@ -1,4 +1,4 @@
-"""Robust back ends (qcsa.robust_backends) on hand-built SE(2) graphs with planted outlier loops."""
+"""Robust back ends (qcsa.pgo.robust_backends) on hand-built SE(2) graphs with planted outlier loops."""
 
 import gtsam
 import numpy as np
@@ -6,19 +6,11 @@ import pandas as pd
 import pytest
 
 from qcsa.config import PgoConfig, RobustBackendsConfig
-from qcsa.pgo import optimize_pose_graph
-from qcsa.poses import se2_compose, se2_integrate, se2_relative
+from qcsa.pgo.graph import optimize_pose_graph
+from qcsa.pgo.pcm import cycle_distances, maximum_consistent_set, pairwise_consistency
+from qcsa.pgo.robust_backends import m_estimator_noise, optimise_with_backend, optimize_with_loop_noise
+from qcsa.poses import se2_adjoint, se2_compose, se2_integrate, se2_log, se2_relative
 from qcsa.report.claims import claim_rows, robust_backend_findings
-from qcsa.robust_backends import (
-    cycle_distances,
-    m_estimator_noise,
-    maximum_consistent_set,
-    optimise_with_backend,
-    optimize_with_loop_noise,
-    pairwise_consistency,
-    se2_adjoint,
-    se2_log,
-)
 
 PGO = PgoConfig(odometry_sigma=[0.05, 2.0], loop_sigma=[0.10, 5.0], max_evaluations=30)
 ROBUST = RobustBackendsConfig(

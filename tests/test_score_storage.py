@@ -20,15 +20,8 @@ from qcsa.config import ConfigError, LabelsConfig, LlrTestConfig, SeqSlamConfig,
 from qcsa.descriptors.scan_context_pp import ScanContextPP
 from qcsa.labels import ReferenceLabels, positive_cluster_pairs, reference_segments
 from qcsa.report.retrieval import score_samples
-from qcsa.scores import (
-    ScoreFile,
-    ScoreStorageError,
-    exclusion_mask,
-    null_sample_keys,
-    paths_score_file,
-    resolve_storage,
-    score_matrix,
-)
+from qcsa.scores.compute import exclusion_mask, null_sample_keys, paths_score_file, score_matrix
+from qcsa.scores.storage import ScoreFile, ScoreStorageError, resolve_storage
 from qcsa.segments import segment_paths
 
 EXCLUSION, TOP_M, BLOCK = 6, 3, 48  # blocks of 48 queries: paths cross block boundaries

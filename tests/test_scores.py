@@ -4,15 +4,9 @@ import pytest
 
 from qcsa.descriptors.scan_context_pp import ScanContextPP
 from qcsa.report.retrieval import retrieval_row, retrieval_summary
-from qcsa.scores import (
-    ScoreFile,
-    cross_score_matrix,
-    exclusion_mask,
-    retrieval_quality,
-    score_matrix,
-    take_pairs,
-    top_m,
-)
+from qcsa.scores.compute import cross_score_matrix, exclusion_mask, score_matrix
+from qcsa.scores.retrieval import retrieval_quality, take_pairs, top_m
+from qcsa.scores.storage import ScoreFile
 
 
 def _small_scan_context(family=ScanContextPP):

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qcsa.scores import top_m
+from qcsa.scores.retrieval import top_m
 from qcsa.segments import best_segments, pair_values, path_scores, segment_paths
 
 

@@ -22,7 +22,7 @@ from qcsa.sim.bridge import (
 )
 from qcsa.sim.bridge_surroundings import ground_level
 from qcsa.sim.lidar import RaycastLidar
-from qcsa.transfer_anchors import arc_length_samples, transfer_anchors
+from qcsa.transfer.anchors import arc_length_samples, transfer_anchors
 from tests.conftest import ROOT
 
 # SHA-256 of the float64 boxes of the deck-only bridge and of its four sequence worlds (static bridge plus
@@ -61,7 +61,7 @@ def _centre(boxes: np.ndarray, axis: int) -> np.ndarray:
 
 def query_groups(raw: dict) -> list[int]:
     """Query groups of one family per evaluation, from the anchors alone: every query anchor has a retrieved
-    database anchor (qcsa.transfer_evaluation.policy_outcome counts retrieved[:, 0])."""
+    database anchor (qcsa.transfer.evaluation.policy_outcome counts retrieved[:, 0])."""
     transfer = _transfer(raw)
     mount = raw["simulation"]["lidar"]["mount_height_m"]
     keyframes = {}

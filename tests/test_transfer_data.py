@@ -24,7 +24,7 @@ from qcsa.sim.bridge import (
     sequence_world,
     simulate_transfer_sequence,
 )
-from qcsa.transfer_anchors import AnchorsFormatError, TransferAnchors, arc_length_samples, transfer_anchors
+from qcsa.transfer.anchors import AnchorsFormatError, TransferAnchors, arc_length_samples, transfer_anchors
 from tests.conftest import ROOT
 
 ANCHORS = AnchorConfig(

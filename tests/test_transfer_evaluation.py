@@ -11,9 +11,9 @@ from qcsa.config import GateConfig, LlrTestConfig, TransferEvaluationConfig
 from qcsa.io.scans import ScanStore
 from qcsa.report.claims import claim_rows
 from qcsa.report.helipr_fixed import AGGREGATE, helipr_rows
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
-from qcsa.transfer_evaluation import (
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
+from qcsa.transfer.evaluation import (
     TRANSFER_POLICIES,
     TransferOutcome,
     TransferSettings,
@@ -27,7 +27,7 @@ from qcsa.transfer_evaluation import (
     top1_accepts,
     write_outcome,
 )
-from qcsa.transfer_gate import PairedScans
+from qcsa.transfer.gate import PairedScans
 
 N_QUERY, N_DATABASE = 30, 40
 TESTS = LlrTestConfig(accept_llr=6.0, reject_llr=-3.0, pair_quantile_gamma=0.99, generic_null_max_samples=10, seed=0)

@@ -16,7 +16,7 @@ from qcsa.io.mulran import MulranReader
 from qcsa.io.sequence import load_sequence
 from qcsa.io.sources import reference_odometry
 from qcsa.io.trajectory import euler_pose_matrix, matrices_to_poses, poses_to_matrices
-from qcsa.transfer_anchors import TransferAnchors
+from qcsa.transfer.anchors import TransferAnchors
 from tests.conftest import ROOT
 from tests.test_io_helipr import START_NS, write_helipr_sequence
 from tests.test_io_kitti import scene_points

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from qcsa.report.transfer_retrieval import anchor_retrieval, transfer_retrieval_rows
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
 
 
 def hand_case():

@@ -22,7 +22,8 @@ from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence, planar_poses
 from qcsa.report.claims_worlds import merge_overlay
-from qcsa.scores import retrieval_quality, score_matrix, top_m
+from qcsa.scores.compute import score_matrix
+from qcsa.scores.retrieval import retrieval_quality, top_m
 
 ROOT = Path(__file__).resolve().parents[1]
 LEARNED = ("overlap_transformer", "logg3d_net", "minkloc3d_v2")

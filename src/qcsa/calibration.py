@@ -48,7 +48,7 @@ from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
 from qcsa.labels import OverlapClass, ReferenceLabels, classify_overlap, likelihood_sample_masks
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 from qcsa.segments import SegmentPaths, pair_values, path_positions, path_scores, segment_paths
 
 
@@ -167,7 +167,7 @@ def generic_null_samples(
     score_file: ScoreFile, labels: ReferenceLabels, max_samples: int, rng: np.random.Generator
 ) -> np.ndarray:
     """Valid scores of reference-negative cluster pairs among the file's null pairs (the full matrix, or the
-    stored sample: :meth:`qcsa.scores.ScoreFile.null_pairs`), at most ``max_samples`` drawn uniformly."""
+    stored sample: :meth:`qcsa.scores.storage.ScoreFile.null_pairs`), at most ``max_samples`` drawn uniformly."""
     check_pairing(score_file, labels)
     q, t = score_file.null_pairs()
     clusters = labels.cluster_id

@@ -6,7 +6,7 @@ and the sorted hard-negative query maxima that give a_delta) and the settings of
 
 1. the keyframe's descriptor is scored against the database of keyframes at least ``exclusion`` older
    (``Descriptor.distances`` on one query row, no N x N matrix) and its top-M candidates are selected
-   (lowest scores, ties to the lower index, as :func:`qcsa.scores.top_m`);
+   (:func:`qcsa.scores.retrieval.top_m` on its row, as the score files: lowest scores, ties to the lower index);
 2. the score rows of the last n_max keyframes are kept (the look-ahead window), so query q's segment is
    decidable once keyframe q + n_max - 1 has arrived: its paths, LLR lookups, best segment and Z_q are
    those of the batch (:func:`qcsa.segments.anchored_paths`, :func:`qcsa.segments.pair_values` on the
@@ -20,7 +20,7 @@ A factor of anchor query q is therefore emitted at most n_max - 1 keyframes afte
 decides the last queries, whose paths end with the sequence. Memory grows linearly with the keyframes
 (descriptors, motion clusters, kept scans, Z_q, registered pairs); the window holds n_max score rows.
 
-Batch retrieval is causal (database t <= q - exclusion, :mod:`qcsa.scores`), so the streaming decisions
+Batch retrieval is causal (database t <= q - exclusion, :mod:`qcsa.scores.compute`), so the streaming decisions
 are the batch ones on the same scores: same Z_q, same factors. The scores themselves are equal when the
 family scores a pair independently of the other pairs in the call (numpy families); families computed with
 block matrix products (FFT correlation in torch) may differ from the batch matrix in the last float32 bit.
@@ -47,7 +47,8 @@ from qcsa.gate.registration import PreparedScan, Registration, prepare_scan, reg
 from qcsa.gate.table import passes_gate
 from qcsa.labels import MotionClusterTracker
 from qcsa.poses import transform_to_se2
-from qcsa.scores import _check_result
+from qcsa.scores.compute import check_distances
+from qcsa.scores.retrieval import top_m
 from qcsa.segments import anchored_paths, best_segments, pair_values, path_scores
 
 
@@ -123,23 +124,6 @@ class LoopFactor:
     measurement: np.ndarray
     fitness: float
     inlier_rmse: float
-
-
-def select_top_m(row: np.ndarray, m: int) -> np.ndarray:
-    """(m,) int64 indices of the m lowest scores of one query's (L,) row, ties to the lower index, -1 padding
-    and where the score is not finite: the row of :func:`qcsa.scores.top_m`, in O(L) by partial selection."""
-    chosen = np.full(m, -1, dtype=np.int64)
-    if len(row) == 0:
-        return chosen
-    if len(row) > m:
-        kth = np.partition(row, m - 1)[m - 1]
-        candidates = np.flatnonzero(row <= kth)  # every score below the m-th, and its ties, by index
-    else:
-        candidates = np.arange(len(row))
-    order = candidates[np.argsort(row[candidates], kind="stable")][:m]
-    order = order[np.isfinite(row[order])]
-    chosen[: len(order)] = order
-    return chosen
 
 
 def check_calibration(
@@ -362,7 +346,7 @@ class Admitter:
                                 f"gave {self._item[1]} {self._item[0]}")  # fmt: skip
         if self._item is None:  # the family must accept the first descriptor: score it against itself
             try:
-                _check_result(self.descriptor, *self.descriptor.distances(value[None], value[None]), (1, 1))
+                check_distances(self.descriptor, *self.descriptor.distances(value[None], value[None]), (1, 1))
             except (TypeError, ValueError) as error:
                 raise KeyframeError(f"{name}: {error}") from None
         return pose, scan, value
@@ -376,11 +360,12 @@ class Admitter:
             return np.full(self.top_m, -1, dtype=np.int64), None
         scores, yaw = self.descriptor.distances(value[None], self._database.view(past))
         try:
-            _check_result(self.descriptor, scores, yaw, (1, past))
+            check_distances(self.descriptor, scores, yaw, (1, past))
         except ValueError as error:
             raise KeyframeError(f"keyframe {keyframe_id!r}: {error}") from None
         scores = np.asarray(scores, dtype=np.float32)[0]
-        return select_top_m(scores, self.top_m), (scores, np.asarray(yaw, dtype=np.float32)[0])
+        padded = np.pad(scores, (0, max(self.top_m - past, 0)), constant_values=np.nan)  # fewer than M: -1 padding
+        return top_m(padded[None], self.top_m)[0][0], (scores, np.asarray(yaw, dtype=np.float32)[0])
 
     def _store_window(self, k: int, rows: tuple[np.ndarray, np.ndarray] | None) -> None:
         """Keep keyframe k's (scores, yaw) rows, if any, in the look-ahead window (grown to the database length)."""

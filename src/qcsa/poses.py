@@ -120,6 +120,36 @@ def se2_integrate(start: np.ndarray, deltas: np.ndarray) -> np.ndarray:
     return np.column_stack([xy, wrap_angle(yaw)])
 
 
+def se2_inverse(poses: np.ndarray) -> np.ndarray:
+    """(..., 3) inverses of (..., 3) planar poses: the world origin in each pose's frame."""
+    return se2_relative(poses, np.zeros_like(poses))
+
+
+def se2_adjoint(poses: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) adjoint maps of (..., 3) planar poses in GTSAM's tangent order (x, y, theta):
+    ``T exp(xi) = exp(Ad_T xi) T``."""
+    poses = np.asarray(poses, dtype=np.float64)
+    c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
+    adjoint = np.zeros((*poses.shape[:-1], 3, 3))
+    adjoint[..., 0, 0], adjoint[..., 0, 1], adjoint[..., 0, 2] = c, -s, poses[..., 1]
+    adjoint[..., 1, 0], adjoint[..., 1, 1], adjoint[..., 1, 2] = s, c, -poses[..., 0]
+    adjoint[..., 2, 2] = 1.0
+    return adjoint
+
+
+def se2_log(poses: np.ndarray) -> np.ndarray:
+    """(..., 3) SE(2) logarithm (GTSAM's ``Pose2.Logmap``) of (..., 3) planar poses: (V^-1 t, theta)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    theta = wrap_angle(poses[..., 2])
+    small = np.abs(theta) < 1e-6
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)  # sin(theta) / theta
+    b = np.where(small, theta / 2.0, (1.0 - np.cos(safe)) / safe)  # (1 - cos(theta)) / theta
+    x, y = poses[..., 0], poses[..., 1]
+    norm = a**2 + b**2
+    return np.stack([(a * x + b * y) / norm, (a * y - b * x) / norm, theta], axis=-1)
+
+
 def transform_to_se2(transform: np.ndarray) -> np.ndarray:
     """(..., 4, 4) rigid transforms -> (..., 3) planar poses (x, y, yaw of the rotated x axis)."""
     transform = np.asarray(transform, dtype=np.float64)
@@ -155,30 +185,3 @@ def transform_points(points: np.ndarray, transform: np.ndarray) -> np.ndarray:
     rotation, translation = transform[:3, :3], transform[:3, 3]
     moved = points[:, 0:1] * rotation[:, 0] + points[:, 1:2] * rotation[:, 1]
     return moved + points[:, 2:3] * rotation[:, 2] + translation
-
-
-def stacked_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Products of stacked matrices (..., i, j) x (..., j, k) in NumPy's own loops (``einsum``, not BLAS, whose
-    kernels and last bits follow the CPU)."""
-    return np.einsum("...ij,...jk->...ik", a, b)
-
-
-def symmetric_3x3_quadratic_inverse(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """(P,) r^T C^-1 r of (P, 3) vectors r and (P, 3, 3) symmetric positive-definite matrices C.
-
-    Through the adjugate (C^-1 = adj(C) / det(C)) in elementwise arithmetic, not LAPACK, whose kernels follow the
-    CPU.
-    """
-    c = np.asarray(matrices, dtype=np.float64)
-    r = np.asarray(vectors, dtype=np.float64)
-    a, b, d = c[:, 0, 0], c[:, 0, 1], c[:, 0, 2]
-    e, f, i = c[:, 1, 1], c[:, 1, 2], c[:, 2, 2]
-    adj_00, adj_01, adj_02 = e * i - f * f, d * f - b * i, b * f - d * e
-    adj_11, adj_12, adj_22 = a * i - d * d, b * d - a * f, a * e - b * b
-    determinant = a * adj_00 + b * adj_01 + d * adj_02
-    x, y, z = r[:, 0], r[:, 1], r[:, 2]
-    quadratic = (
-        adj_00 * x * x + adj_11 * y * y + adj_22 * z * z
-        + 2.0 * (adj_01 * x * y + adj_02 * x * z + adj_12 * y * z)
-    )  # fmt: skip
-    return quadratic / determinant

@@ -13,7 +13,7 @@ keyframes per pair), as the fixed-transfer evaluation needs.
 
 Every query is handled at once: the path positions form (N, M, S, n_max)
 index arrays, the pair values are one look-up in the score file (either
-storage, :mod:`qcsa.scores`), and the score of every horizon is a cumulative
+storage, :mod:`qcsa.scores.storage`), and the score of every horizon is a cumulative
 sum along the last axis.
 """
 
@@ -126,7 +126,7 @@ def pair_values(
     """(N, M, S, n_max) float64 value of every existing path position, NaN elsewhere.
 
     ``lookup`` is a matrix indexed ``[q, t]`` or a function of (q, t) index
-    arrays returning their values (:meth:`qcsa.scores.ScoreFile.values`, which
+    arrays returning their values (:meth:`qcsa.scores.storage.ScoreFile.values`, which
     answers for either score storage); a function is asked only about existing
     positions. ``rows`` (the shape of ``paths.query_idx``) names the row that
     holds each position's query keyframe, for values of only some query rows

@@ -22,8 +22,9 @@ from qcsa.io.keyframes import minimum_keyframes
 from qcsa.io.sources import parse_source, source_path
 from qcsa.provenance import code_hash, module_provenance
 from qcsa.report.claims_worlds import pipeline_hash, world_run_config
-from qcsa.scores import QUERY_BLOCK, resolve_storage
-from qcsa.transfer_anchors import minimum_transfer_keyframes
+from qcsa.scores.compute import QUERY_BLOCK
+from qcsa.scores.storage import resolve_storage
+from qcsa.transfer.anchors import minimum_transfer_keyframes
 
 # Every job runs NumPy's baseline kernels, so its results are the same bits on every x86-64 machine
 # (qcsa.cpu_kernels); jobs inherit this process's environment.

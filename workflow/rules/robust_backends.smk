@@ -1,4 +1,4 @@
-# Beyond the paper: the factors of the studied policies under robust back ends (qcsa.robust_backends), and the
+# Beyond the paper: the factors of the studied policies under robust back ends (qcsa.pgo.robust_backends), and the
 # robust_backends table and figure. Needs pgo.smk (odometry_pgo) and the factor files of admission.smk; the
 # policy and back-end lists are ROBUST_POLICIES / ROBUST_BACKENDS of common.smk.
 

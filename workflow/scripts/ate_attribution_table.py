@@ -4,7 +4,7 @@ import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, PgoConfig
 from qcsa.diagnostics.ate_attribution import read_attribution
-from qcsa.metrics import read_metrics
+from qcsa.metrics.record import read_metrics
 from qcsa.report.ate_attribution import ate_attribution_caption, ate_attribution_columns, ate_attribution_rows
 from qcsa.report.tables import write_table
 from qcsa.rule_inputs import keyed

@@ -8,7 +8,7 @@ import numpy as np
 from qcsa.calibration import calibrate_loso, fold_summary
 from qcsa.config import LabelsConfig, LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.labels import ReferenceLabels
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

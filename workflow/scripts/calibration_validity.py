@@ -9,7 +9,7 @@ from qcsa.labels import ReferenceLabels
 from qcsa.report.calibration_validity import plot_calibration_validity, write_calibration_validity
 from qcsa.report.tables import escape_latex
 from qcsa.rule_inputs import keyed
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

@@ -14,7 +14,8 @@ from qcsa.report.dataset import (
     skipped_scans,
 )
 from qcsa.report.tables import write_table
-from qcsa.scores import ScoreFile, retrieval_quality
+from qcsa.scores.retrieval import retrieval_quality
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

@@ -1,7 +1,7 @@
 """Table II (LaTeX + CSV): admissions with the G-ICP gate off and on, aggregated over descriptors."""
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
-from qcsa.metrics import by_policy, read_metrics
+from qcsa.metrics.record import by_policy, read_metrics
 from qcsa.report.icp_dependence import AUDIT_ROWS, ICP_DEPENDENCE_COLUMNS, icp_dependence_caption, icp_dependence_rows
 from qcsa.report.tables import write_table
 

@@ -9,7 +9,7 @@ from qcsa.config import AnchorConfig, KeyframeConfig, validate_subset
 from qcsa.io.keyframes import select_keyframes
 from qcsa.io.registry import open_reader
 from qcsa.io.sources import import_real_sequence, parse_transfer_source, reference_odometry, skipped_summary
-from qcsa.transfer_anchors import require_transfer_keyframes
+from qcsa.transfer.anchors import require_transfer_keyframes
 
 from script_logging import log_to_rule_log
 

@@ -3,7 +3,7 @@
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
-from qcsa.metrics import read_metrics
+from qcsa.metrics.record import read_metrics
 from qcsa.report.lib_sparse import POLICY_BLOCKS, lib_sparse_caption, lib_sparse_rows, write_lib_sparse
 
 from script_logging import log_to_rule_log

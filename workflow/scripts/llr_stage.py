@@ -4,9 +4,9 @@ from qcsa.admission.llr_tests import llr_stage_record
 from qcsa.calibration import FoldCalibration
 from qcsa.config import LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import write_metrics
+from qcsa.metrics.record import write_metrics
 from qcsa.rule_inputs import keyed
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

@@ -2,9 +2,9 @@
 
 from qcsa.config import PgoConfig
 from qcsa.io.sequence import read_keyframes
-from qcsa.metrics import write_metrics
-from qcsa.pgo_evaluation import EvaluationSequence, evaluate_odometry
-from qcsa.trajectory_table import write_trajectories
+from qcsa.metrics.record import write_metrics
+from qcsa.pgo.evaluation import EvaluationSequence, evaluate_odometry
+from qcsa.pgo.trajectories import write_trajectories
 
 from script_logging import log_to_rule_log
 

@@ -4,10 +4,10 @@ from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig, validate_subset
 from qcsa.io.sequence import read_keyframes
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import write_metrics
-from qcsa.pgo_evaluation import EvaluationSequence, evaluate_policy
+from qcsa.metrics.record import write_metrics
+from qcsa.pgo.evaluation import EvaluationSequence, evaluate_policy
+from qcsa.pgo.trajectories import write_trajectories
 from qcsa.rule_inputs import keyed
-from qcsa.trajectory_table import write_trajectories
 
 from script_logging import log_to_rule_log
 

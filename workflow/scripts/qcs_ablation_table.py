@@ -3,7 +3,7 @@
 import pandas as pd
 
 from qcsa.config import LlrTestConfig, QcsaConfig, validate_subset
-from qcsa.metrics import by_policy, read_metrics
+from qcsa.metrics.record import by_policy, read_metrics
 from qcsa.report.ablation import ablation_caption, ablation_rows, write_ablation
 
 from script_logging import log_to_rule_log

@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from qcsa.metrics import read_metrics
+from qcsa.metrics.record import read_metrics
 from qcsa.report.sensitivity import plot_delta_sweep, sensitivity_caption, sensitivity_rows, write_sensitivity
 
 from script_logging import log_to_rule_log

@@ -5,7 +5,7 @@ from qcsa.admission.proposals import write_proposals
 from qcsa.admission.qcsa import SegmentSettings, qcsa_proposals
 from qcsa.calibration import FoldCalibration
 from qcsa.config import QcsaConfig, validate_subset
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

@@ -10,7 +10,7 @@ from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.report.retrieval import RETRIEVAL_COLUMNS, retrieval_caption, retrieval_row, retrieval_summary
 from qcsa.report.tables import write_table
 from qcsa.rule_inputs import keyed
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

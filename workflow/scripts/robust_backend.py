@@ -4,7 +4,7 @@
 from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, PgoConfig, RobustBackendsConfig, validate_subset
 from qcsa.io.sequence import read_keyframes
-from qcsa.robust_backends import evaluate_backend, write_run
+from qcsa.pgo.robust_backends import evaluate_backend, write_run
 from qcsa.rule_inputs import keyed
 
 from script_logging import log_to_rule_log

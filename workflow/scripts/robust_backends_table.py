@@ -3,7 +3,8 @@
 import pandas as pd
 
 from qcsa.config import RobustBackendsConfig, validate_subset
-from qcsa.metrics import read_metrics
+from qcsa.metrics.record import read_metrics
+from qcsa.pgo.robust_backends import read_run
 from qcsa.report.robust_backends import (
     COLUMNS,
     plot_robust_backends_ate_max,
@@ -11,7 +12,6 @@ from qcsa.report.robust_backends import (
     robust_backends_caption,
 )
 from qcsa.report.tables import write_table
-from qcsa.robust_backends import read_run
 from qcsa.rule_inputs import keyed
 
 from script_logging import log_to_rule_log

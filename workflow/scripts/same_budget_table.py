@@ -3,7 +3,7 @@
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, validate_subset
-from qcsa.metrics import read_metrics
+from qcsa.metrics.record import read_metrics
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS, lib_sparse_rows
 from qcsa.report.same_budget import (
     SAME_BUDGET_COLUMNS,

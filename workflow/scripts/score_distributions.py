@@ -2,7 +2,7 @@
 
 from qcsa.labels import ReferenceLabels
 from qcsa.report.retrieval import plot_score_distributions, score_samples
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

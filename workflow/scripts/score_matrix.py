@@ -17,7 +17,8 @@ from qcsa.admission.proposals import write_proposals
 from qcsa.admission.seqslam import SeqSlamSearch, seqslam_proposals
 from qcsa.config import ScoresConfig, SeqSlamConfig
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.scores import ScoreFile, cross_score_matrix, paths_score_file, resolve_storage, score_matrix
+from qcsa.scores.compute import cross_score_matrix, paths_score_file, score_matrix
+from qcsa.scores.storage import ScoreFile, resolve_storage
 
 from script_logging import log_to_rule_log
 

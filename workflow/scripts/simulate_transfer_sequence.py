@@ -13,7 +13,7 @@ from qcsa.config import (
     validate_subset,
 )
 from qcsa.sim.bridge import simulate_transfer_sequence
-from qcsa.transfer_anchors import require_transfer_keyframes
+from qcsa.transfer.anchors import require_transfer_keyframes
 
 from script_logging import log_to_rule_log
 

@@ -4,7 +4,7 @@ import pandas as pd
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.admission.top1 import top1_proposals
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 from script_logging import log_to_rule_log
 

@@ -4,10 +4,10 @@ from qcsa.admission.factors import FactorSet
 from qcsa.config import LabelsConfig
 from qcsa.diagnostics.ate_attribution import worst_factor_order
 from qcsa.io.sequence import planar_poses, read_keyframes
-from qcsa.metrics import ate_xy_rmse
+from qcsa.metrics.trajectory import ate_xy_rmse
+from qcsa.pgo.trajectories import read_trajectories
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.trajectories import WORST_FACTORS_MARKED, TrajectoryPanel, plot_sequence_trajectories
-from qcsa.trajectory_table import read_trajectories
 
 from script_logging import log_to_rule_log
 

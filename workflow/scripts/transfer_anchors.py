@@ -1,7 +1,7 @@
 """Query and database anchors of one fixed-transfer evaluation and the labels of every anchor pair."""
 
 from qcsa.config import AnchorConfig
-from qcsa.transfer_anchors import sequence_anchors
+from qcsa.transfer.anchors import sequence_anchors
 
 from script_logging import log_to_rule_log
 

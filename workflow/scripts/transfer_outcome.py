@@ -11,9 +11,9 @@ from qcsa.config import (
 )  # fmt: skip
 from qcsa.gate import read_gate_table
 from qcsa.rule_inputs import keyed
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
-from qcsa.transfer_evaluation import TransferSettings, anchor_evaluation, evaluate_policies, write_outcome
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
+from qcsa.transfer.evaluation import TransferSettings, anchor_evaluation, evaluate_policies, write_outcome
 
 from script_logging import log_to_rule_log
 

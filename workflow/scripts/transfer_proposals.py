@@ -1,13 +1,13 @@
 """QCSA's gate requests on one transfer evaluation and family: the representatives of the query anchors whose
 best segment reaches the library's a_delta at params.qcsa.delta, the loosest configured delta (database indices
-after the query scans, qcsa.transfer_gate)."""
+after the query scans, qcsa.transfer.gate)."""
 
 from qcsa.admission.proposals import write_proposals
 from qcsa.calibration import FoldCalibration
 from qcsa.config import QcsaConfig, RetrievalConfig, TransferEvaluationConfig, validate_subset
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
-from qcsa.transfer_evaluation import TransferSettings, anchor_evaluation, qcsa_proposals
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
+from qcsa.transfer.evaluation import TransferSettings, anchor_evaluation, qcsa_proposals
 
 from script_logging import log_to_rule_log
 

@@ -8,8 +8,8 @@ from qcsa.report.transfer_retrieval import (
     transfer_retrieval_rows,
     write_transfer_retrieval,
 )
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
 
 from script_logging import log_to_rule_log
 

@@ -4,7 +4,7 @@ import pandas as pd
 
 from qcsa.config import GateConfig, LlrTestConfig, QcsaConfig, TransferEvaluationConfig, validate_subset
 from qcsa.report.helipr_fixed import helipr_caption, helipr_rows, write_helipr
-from qcsa.transfer_evaluation import read_outcome
+from qcsa.transfer.evaluation import read_outcome
 
 from script_logging import log_to_rule_log
 

@@ -18,6 +18,6 @@ Every policy follows the same three steps (docs/architecture.md):
 
 A policy never registers a pair itself. :mod:`qcsa.admission.top1` is the
 Top1+G-ICP baseline, :mod:`qcsa.admission.qcsa` QCSA, :mod:`qcsa.admission.same_budget`
-the sparse rows of Table IV; :mod:`qcsa.pgo_evaluation` turns factors into a
-pose graph, a trajectory and the paper's metrics (:class:`qcsa.metrics.MetricsRecord`).
+the sparse rows of Table IV; :mod:`qcsa.pgo.evaluation` turns factors into a
+pose graph, a trajectory and the paper's metrics (:class:`qcsa.metrics.record.MetricsRecord`).
 """

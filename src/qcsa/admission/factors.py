@@ -42,9 +42,9 @@ from qcsa.config import GateConfig
 from qcsa.gate import gate_transforms, lookup, passes_gate, read_gate_table
 from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import factor_is_true, query_groups
+from qcsa.metrics.counts import factor_is_true, query_groups
 from qcsa.poses import reference_relative_poses, relative_pose_error, transform_to_se2
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 log = logging.getLogger(__name__)
 

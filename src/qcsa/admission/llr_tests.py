@@ -27,8 +27,9 @@ import numpy as np
 from qcsa.calibration import FoldCalibration
 from qcsa.config import LlrTestConfig
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import MetricsRecord, SequenceMetrics, factor_counts, query_groups
-from qcsa.scores import ScoreFile
+from qcsa.metrics.counts import factor_counts, query_groups
+from qcsa.metrics.record import MetricsRecord, SequenceMetrics
+from qcsa.scores.storage import ScoreFile
 from qcsa.segments import SegmentPaths, pair_values, path_scores, segment_paths
 
 #: The stages in table order; Stage 1 tests against the generic null, the others against the hard-negative one.

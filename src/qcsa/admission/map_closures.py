@@ -9,7 +9,7 @@ matches with 2D RANSAC. Here, per sequence:
    m holds the keyframes whose travel lies in [m L, (m + 1) L), renumbered without gaps). Each map's points are
    the scans of its keyframes moved into the frame of its **anchor keyframe** along the odometry
    (``inv(T_odo[anchor]) @ T_odo[k]``, in elementwise arithmetic: :func:`rigid_inverse`,
-   ``qcsa.poses.stacked_matmul`` and ``transform_points``, no BLAS or LAPACK), so no reference pose is used. The
+   ``qcsa.linalg.stacked_matmul`` and ``transform_points``, no BLAS or LAPACK), so no reference pose is used. The
    anchor is the map's *middle* keyframe by travel (the one whose travel is nearest to the midpoint of its first
    and last keyframes'): a map's cloud is rigid, so the anchor does not change what MapClosures aligns, but the
    factor joins the two anchors, and middle anchors of two maps that cover the same stretch are near each other
@@ -68,7 +68,8 @@ from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
 from qcsa.io.scans import ScanStore
-from qcsa.poses import path_length, quaternion_to_matrix, stacked_matmul, transform_points, transform_to_se2
+from qcsa.linalg import stacked_matmul
+from qcsa.poses import path_length, quaternion_to_matrix, transform_points, transform_to_se2
 
 #: The worker script, run with the map-closures venv's interpreter (it imports no qcsa).
 WORKER = Path(__file__).resolve().with_name("map_closures_worker.py")

@@ -28,7 +28,7 @@ from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
 from qcsa.calibration import FoldCalibration, LlrMap
 from qcsa.config import GateConfig
 from qcsa.labels import motion_clusters
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 from qcsa.segments import BestSegments, SegmentPaths, best_segments, pair_values, path_scores, segment_paths
 
 

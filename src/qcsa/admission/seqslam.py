@@ -46,7 +46,7 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from qcsa.admission.proposals import validate_proposals
 from qcsa.config import SeqSlamConfig
-from qcsa.scores import QUERY_BLOCK
+from qcsa.scores.compute import QUERY_BLOCK
 
 ROLE = "seqslam"
 

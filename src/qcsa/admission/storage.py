@@ -1,4 +1,4 @@
-"""The admission stages' parquet tables (proposals, factors, trajectories) and their format error.
+"""The admission stages' parquet tables (proposals, factors) and their format error.
 
 Reading, writing and column checks are :mod:`qcsa.io.files`'; the two readers
 here raise :class:`TableFormatError`, the error of these tables.
@@ -19,7 +19,8 @@ __all__ = ["TableFormatError", "read_parquet", "require_columns", "write_parquet
 
 
 class TableFormatError(QcsaFormatError):
-    """A proposals, factors or trajectory table does not follow its contract; the message names the file."""
+    """A proposals or factors table does not follow its contract; the message names the file (trajectory tables
+    raise :class:`qcsa.pgo.trajectories.TrajectoryFormatError`)."""
 
 
 def read_parquet(path: str | Path, what: str) -> tuple[pd.DataFrame, dict[str, Any] | None]:

@@ -16,7 +16,7 @@ import pandas as pd
 from qcsa.admission.factors import FactorSet, SequenceInputs, proposal_factors
 from qcsa.admission.proposals import validate_proposals
 from qcsa.config import GateConfig
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 
 ROLE = "top1"
 

@@ -1,2 +1,3 @@
-"""Diagnostics beside the paper's metrics: factor quality, the admission funnel, calibration validity and
-what decides the worst ATE. The paper's P/R/FA definitions (:mod:`qcsa.metrics`) are never changed here."""
+"""Diagnostics beside the paper's metrics: the admission funnel, calibration validity, what decides the worst ATE
+and the runtime. They read the measures of :mod:`qcsa.metrics` (counts, factor quality, harm) and never change
+the paper's P/R/FA definitions."""

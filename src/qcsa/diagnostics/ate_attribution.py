@@ -2,14 +2,14 @@
 
 A run is one (policy, descriptor, sequence): its factors (a factor table's rows, see
 :mod:`qcsa.admission.factors`), the odometry and the reference. Every graph below is the run's graph
-(:func:`qcsa.pgo.optimize_pose_graph`, anchored at the reference's first pose) with the same optimiser
+(:func:`qcsa.pgo.graph.optimize_pose_graph`, anchored at the reference's first pose) with the same optimiser
 configuration, the paper's evaluation cap included, except where stated:
 
 * ``ate_all_m``: all factors (the run as the pipeline optimises it); whether the cap stopped it
   (``budget_exhausted``) and its evaluation count;
 * ``ate_minus_<k>_m`` for each k of ``diagnostics.removal_counts``: the k factors of largest measurement
   error removed (all of them when the run has k or fewer);
-* ``ate_harmful_removed_m``: every harmful factor removed (:func:`qcsa.diagnostics.factor_quality.harmful`);
+* ``ate_harmful_removed_m``: every harmful factor removed (:func:`qcsa.metrics.factor_quality.harmful`);
 * ``ate_converged_m``: all factors, the cap raised to ``diagnostics.converged_max_evaluations``; ``converged``
   says whether it stopped by convergence within that budget;
 * ``ate_odometry_m``: no factors (the odometry-only run of the sequence).
@@ -31,12 +31,12 @@ import numpy as np
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
-from qcsa.diagnostics.factor_quality import harmful
-from qcsa.diagnostics.harm import HarmCounts, harm_counts
 from qcsa.io.atomic import atomic_write
-from qcsa.metrics import ate_xy_rmse
-from qcsa.pgo import PgoResult
-from qcsa.pgo_evaluation import optimise_sequence
+from qcsa.metrics.factor_quality import harmful
+from qcsa.metrics.harm import HarmCounts, harm_counts
+from qcsa.metrics.trajectory import ate_xy_rmse
+from qcsa.pgo.evaluation import optimise_sequence
+from qcsa.pgo.graph import PgoResult
 
 
 def measurement_error_score(factors: pd.DataFrame, labels: LabelsConfig) -> np.ndarray:

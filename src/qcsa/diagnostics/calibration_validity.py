@@ -42,7 +42,7 @@ from scipy import stats
 
 from qcsa.calibration import FoldCalibration, conformal_rank, path_classes
 from qcsa.labels import OverlapClass, ReferenceLabels
-from qcsa.scores import ScoreFile
+from qcsa.scores.storage import ScoreFile
 from qcsa.segments import SegmentPaths, pair_values, path_scores, segment_paths
 
 QUERY_KINDS = ("positive", "hard_negative", "ambiguous", "no_path")

@@ -15,7 +15,7 @@ Per policy, descriptor and sequence, recomputed from the same inputs the factor 
 * ``factors``: the rows of the policy's factor file (QCSA and Top1: the passing evaluations; SeqSLAM: the
   passing matches cut to QCSA's budget), ``tp`` / ``fp``: factor rows on a reference-positive / negative
   cluster pair (rows, not the unique cluster pairs of P), and ``fp`` split by
-  :func:`qcsa.diagnostics.factor_quality.false_factor_kinds`.
+  :func:`qcsa.metrics.factor_quality.false_factor_kinds`.
 
 :func:`check_against_factors` makes the recomputation agree with the factor file and its counters (query
 groups, gate evaluations, the inserted pairs, TP) or raises :class:`FunnelMismatchError`.
@@ -34,9 +34,9 @@ from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered
 from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig
 from qcsa.diagnostics.calibration_validity import QUERY_KINDS, candidate_path_classes, query_kinds
-from qcsa.diagnostics.factor_quality import FALSE_FACTOR_KINDS, false_factor_kinds
 from qcsa.labels import ReferenceLabels, motion_clusters
-from qcsa.metrics import factor_is_true
+from qcsa.metrics.counts import factor_is_true
+from qcsa.metrics.factor_quality import FALSE_FACTOR_KINDS, false_factor_kinds
 
 POOLED = "pooled"
 FUNNEL_POLICIES = ("qcsa", "top1", "seqslam")

@@ -10,7 +10,7 @@ top-1 rate of the dataset table, :func:`aliasing_heavy_sequence`):
   suppression (:func:`qcsa.admission.qcsa.suppressed_insertion`). Offline calibration, descriptor
   extraction and the score matrix are not timed, nor is reading the gate decisions suppression needs
   (the verifier's answers). Every query is processed in one batch; ms per query is the batch time over
-  the sequence's query groups (:func:`qcsa.metrics.query_groups`).
+  the sequence's query groups (:func:`qcsa.metrics.counts.query_groups`).
 * **G-ICP/q** of QCSA and Top1+G-ICP: gate evaluations over query groups on that sequence, from the
   factor files' counters (the paper's definition); the timed admission must evaluate exactly QCSA's
   counted pairs.
@@ -50,8 +50,8 @@ from qcsa.gate.registration import prepare_scan, register
 from qcsa.gate.table import lookup, read_gate_table, unique_requests
 from qcsa.io.scans import ScanStore
 from qcsa.labels import motion_clusters
-from qcsa.metrics import query_groups
-from qcsa.scores import ScoreFile
+from qcsa.metrics.counts import query_groups
+from qcsa.scores.storage import ScoreFile
 
 log = logging.getLogger(__name__)
 

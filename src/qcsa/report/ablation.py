@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from qcsa.config import LlrTestConfig
-from qcsa.metrics import MetricsRecord, aggregate
+from qcsa.metrics.record import MetricsRecord, aggregate
 from qcsa.report.tables import Column, write_table
 
 #: Stage number and row label of each policy, in table order.

@@ -19,10 +19,10 @@ from qcsa.io.errors import SequenceFormatError
 from qcsa.io.files import read_parquet
 from qcsa.io.sequence import planar_poses
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import ate_xy_rmse, max_xy_error
+from qcsa.metrics.trajectory import ate_xy_rmse, max_xy_error
 from qcsa.poses import path_length
 from qcsa.report.tables import Column
-from qcsa.scores import RetrievalQuality
+from qcsa.scores.retrieval import RetrievalQuality
 
 DATASET_COLUMNS = [
     Column("seq", "Seq.", "l"),

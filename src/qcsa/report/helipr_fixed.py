@@ -1,6 +1,6 @@
 """Table VI (``helipr_fixed``): fixed-transfer overlap admission, aggregated over families and evaluations.
 
-Rows come from the outcome files of :mod:`qcsa.transfer_evaluation` (one per family and evaluation pair).
+Rows come from the outcome files of :mod:`qcsa.transfer.evaluation` (one per family and evaluation pair).
 The CSV has one row per (policy, family, evaluation), per (policy, family) over the evaluations
 (``evaluation`` "all") and per policy over both (``descriptor`` "Aggregate", ``evaluation`` "all");
 counts are summed and rates are ratios of the sums. The LaTeX table shows the Aggregate rows, with the
@@ -17,7 +17,7 @@ import pandas as pd
 
 from qcsa.config import GateConfig, LlrTestConfig
 from qcsa.report.tables import Column, escape_latex, write_table
-from qcsa.transfer_evaluation import TRANSFER_POLICIES, PolicyOutcome, TransferOutcome
+from qcsa.transfer.evaluation import TRANSFER_POLICIES, PolicyOutcome, TransferOutcome
 
 AGGREGATE = "Aggregate"
 ALL_EVALUATIONS = "all"

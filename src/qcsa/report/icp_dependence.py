@@ -2,12 +2,12 @@
 
 Counts are summed over the descriptors' pooled metrics. ``adm`` is the number
 of admitted motion-cluster pairs (TP + FP, repeated factors on one cluster
-pair counted once, see :mod:`qcsa.metrics`), so P = TP / Adm.; ``factors``
+pair counted once, see :mod:`qcsa.metrics.counts`), so P = TP / Adm.; ``factors``
 is the number of inserted loop factors (graph edges). ``wrong_meas`` counts
 the reference-positive factors whose G-ICP measurement is off the reference
 relative pose by the reference-loop tolerance or more, out of ``true_factors``
-(see :mod:`qcsa.metrics`); ``harmful`` the factors, true or false, whose
-measurement is off by the harmful-factor thresholds (:mod:`qcsa.diagnostics.harm`).
+(see :mod:`qcsa.metrics.counts`); ``harmful`` the factors, true or false, whose
+measurement is off by the harmful-factor thresholds (:mod:`qcsa.metrics.harm`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
-from qcsa.metrics import MetricsRecord, aggregate
+from qcsa.metrics.record import MetricsRecord, aggregate
 from qcsa.report.lib_sparse import harm_columns, harmful_note, loop_tolerance
 from qcsa.report.tables import Column
 

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
-from qcsa.metrics import MetricsRecord, Summary, aggregate
+from qcsa.metrics.record import MetricsRecord, Summary, aggregate
 from qcsa.report.tables import escape_latex, format_cell, latex_opening
 
 #: Display names of the paper's descriptor families; other names are printed as they are.

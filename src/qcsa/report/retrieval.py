@@ -18,7 +18,8 @@ import pandas as pd  # noqa: E402
 from qcsa.calibration import likelihood_samples  # noqa: E402
 from qcsa.labels import ReferenceLabels  # noqa: E402
 from qcsa.report.tables import Column, escape_latex  # noqa: E402
-from qcsa.scores import ScoreFile, retrieval_quality  # noqa: E402
+from qcsa.scores.retrieval import retrieval_quality  # noqa: E402
+from qcsa.scores.storage import ScoreFile  # noqa: E402
 
 RETRIEVAL_COLUMNS = [
     Column("descriptor", "Descriptor", "l"),
@@ -41,7 +42,7 @@ def retrieval_row(
 
     Recall@1 and the wrong-far rate are over the queries with a true revisit
     (a keyframe beyond the exclusion within ``revisit_radius_m``, any heading);
-    see :func:`qcsa.scores.retrieval_quality`.
+    see :func:`qcsa.scores.retrieval.retrieval_quality`.
     """
     if score_file.is_cross_sequence:
         raise ValueError(f"{score_file.descriptor}: the retrieval table needs a within-sequence score file")

@@ -1,6 +1,6 @@
 """The ``robust_backends`` table and figure: each studied policy's factors under each back end.
 
-One row per (policy, back end) (:mod:`qcsa.robust_backends`), pooled over descriptor families and evaluation
+One row per (policy, back end) (:mod:`qcsa.pgo.robust_backends`), pooled over descriptor families and evaluation
 sequences from the run files (one row per (descriptor, sequence)). Counts are summed; the shares are ratios of
 the sums and defined only for back ends that decide (GNC, PCM): ``false_rejected_share`` of the false factors
 (reference-negative, the paper's label) rejected, ``true_kept_share`` of the true factors kept,
@@ -22,9 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from qcsa.metrics import Summary  # noqa: E402
+from qcsa.metrics.record import Summary  # noqa: E402
+from qcsa.pgo.robust_backends import DECIDING_BACKENDS  # noqa: E402
 from qcsa.report.tables import Column, escape_latex  # noqa: E402
-from qcsa.robust_backends import DECIDING_BACKENDS  # noqa: E402
 
 ODOMETRY = "odometry"
 POLICY_LABELS = {"qcsa": "QCSA", "top1": "Top1+G-ICP", "seqslam": "SeqSLAM"}

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from qcsa.metrics import MetricsRecord  # noqa: E402
+from qcsa.metrics.record import MetricsRecord  # noqa: E402
 from qcsa.report.lib_sparse import policy_rows  # noqa: E402
 from qcsa.report.tables import Column, latex_table  # noqa: E402
 

@@ -3,7 +3,7 @@
 Table VI counts what each policy accepts; this table says what the policies had to choose from. Per query
 anchor of one (family, evaluation), over the database anchors of the cross-sequence score matrix
 (``transfer/scores/<descriptor>/<query>__<database>.npz`` restricted to the anchors, lower score better, ties
-to the lower index as :func:`qcsa.scores.top_m`):
+to the lower index as :func:`qcsa.scores.retrieval.top_m`):
 
 * the query is *answerable* when some database anchor is reference-positive (< ``positive_max_m``);
 * R@1 / R@M: the share of answerable queries whose rank-1 / some top-M candidate is positive;
@@ -29,8 +29,8 @@ import pandas as pd
 from qcsa.report.helipr_fixed import ALL_EVALUATIONS, evaluation_name
 from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.tables import Column, escape_latex, write_table
-from qcsa.scores import ScoreFile
-from qcsa.transfer_anchors import TransferAnchors
+from qcsa.scores.storage import ScoreFile
+from qcsa.transfer.anchors import TransferAnchors
 
 TRANSFER_RETRIEVAL_COLUMNS = [
     Column("label", "Descriptor", "l"),

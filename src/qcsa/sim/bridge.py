@@ -78,7 +78,7 @@ from qcsa.sim.lidar import RaycastLidar
 from qcsa.sim.odometry import drift_odometry, kiss_icp_odometry
 from qcsa.sim.route import ROUTE_STREAM, Route, polyline_heading, resample_polyline, sensor_poses, smooth_noise
 from qcsa.sim.world import box_mesh
-from qcsa.transfer_anchors import arc_length_samples
+from qcsa.transfer.anchors import arc_length_samples
 
 #: Names of the box categories; ``BridgeWorld.category`` indexes this tuple.
 CATEGORIES = (

@@ -15,7 +15,7 @@ import numpy as np
 from qcsa.config import KeyframeConfig, LabelsConfig, RetrievalConfig, SimulationConfig
 from qcsa.io.sequence import keyframe_table, planar_poses
 from qcsa.labels import labels_from_keyframes
-from qcsa.metrics import ate_xy_rmse
+from qcsa.metrics.trajectory import ate_xy_rmse
 from qcsa.sim.generate import keyframe_poses, world_for
 from qcsa.sim.route import Route, sensor_poses
 from qcsa.sim.world import DriveGraph

@@ -49,7 +49,8 @@ from qcsa.descriptors.learned.training_config import TrainingSetup
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.atomic import atomic_write
 from qcsa.io.sequence import Sequence, load_sequence, planar_poses
-from qcsa.scores import cross_score_matrix, retrieval_quality, score_matrix, top_m
+from qcsa.scores.compute import cross_score_matrix, score_matrix
+from qcsa.scores.retrieval import retrieval_quality, top_m
 
 #: Metres between the frames of two training worlds in the pooled positions: their keyframes are never positives.
 WORLD_SEPARATION_M = 1.0e6
@@ -70,8 +71,8 @@ def held_out_recall(
     """Recall@1 of top-1 retrieval on the held-out routes, pooled over their revisit queries; NaN if none has one.
 
     A route of a library world is retrieved within itself, as the retrieval table does
-    (:func:`qcsa.scores.retrieval_quality`: ``exclusion_frames``, ``revisit_radius_m``). The drives of a bridge
-    world are one-way, so there each drive after the first queries the world's earlier held-out drives
+    (:func:`qcsa.scores.retrieval.retrieval_quality`: ``exclusion_frames``, ``revisit_radius_m``). The drives of a
+    bridge world are one-way, so there each drive after the first queries the world's earlier held-out drives
     (cross-sequence, as Table VI's anchors), a query counting when some of their keyframes lies within
     ``transfer.anchors.positive_max_m`` (the HeLiPR protocol's positive distance, ``data["bridge"]``).
     """

@@ -1,11 +1,8 @@
-"""Score matrices, top-M retrieval with the recent-frame exclusion, and retrieval quality.
+"""Score files (``scores/<descriptor>/<seq>.npz``, cross-sequence files): their two storages and one reader.
 
-Scores are "lower is better". Entry ``[q, t]`` of a within-sequence matrix is
-valid only for ``t <= q - exclusion`` (the database is the past beyond the
-exclusion window); every other entry is NaN. A cross-sequence matrix (queries
-of one sequence against the keyframes of another) is valid everywhere. Yaw
-estimates (radians, the rotation taking the database scan onto the query; NaN
-where the family gives none) come with every score.
+Scores are "lower is better", NaN outside the valid past of a within-sequence
+file (``t <= q - exclusion``, :mod:`qcsa.scores.compute`); a cross-sequence
+file is valid everywhere and always dense.
 
 A within-sequence file has one of two storages (``scores.storage`` in the
 config): "dense" keeps both (N, N) matrices; "paths" keeps only the pairs the
@@ -17,123 +14,20 @@ for both: :meth:`ScoreFile.values`, :meth:`ScoreFile.yaws` and
 :meth:`ScoreFile.null_pairs`; a reader that needs the whole matrix calls
 :meth:`ScoreFile.dense_matrices`, which names what to set for a "paths" file
 (SeqSLAM, which reads every pair, runs inside the score job instead,
-:mod:`qcsa.admission.seqslam`). Cross-sequence files are always dense.
+:mod:`qcsa.admission.seqslam`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from qcsa.descriptors.base import Descriptor
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
-from qcsa.poses import planar_pairs_within
-from qcsa.segments import anchored_paths
-
-#: Queries scored per call of ``Descriptor.distances`` (bounds memory and work only).
-QUERY_BLOCK = 256
-
-
-def exclusion_mask(n: int, exclusion: int) -> np.ndarray:
-    """(n, n) bool: True where database index t <= query index q - exclusion."""
-    q, t = np.indices((n, n))
-    return t <= q - exclusion
-
-
-def score_matrix(
-    descriptor: Descriptor,
-    descriptors: np.ndarray,
-    exclusion: int,
-    query_block: int = QUERY_BLOCK,
-    on_block: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Within-sequence (N, N) float32 scores and yaw estimates, NaN outside the valid past.
-
-    Queries are scored in blocks of ``query_block`` (:func:`score_blocks`), so
-    about half the pairs are never computed; ``on_block(start, scores, yaw)``
-    sees every block, as in :func:`paths_score_file`.
-    """
-    n = len(descriptors)
-    scores = np.full((n, n), np.nan, dtype=np.float32)
-    yaw = np.full((n, n), np.nan, dtype=np.float32)
-    for start, stop, block_scores, block_yaw in score_blocks(descriptor, descriptors, exclusion, query_block):
-        if on_block is not None:
-            on_block(start, block_scores, block_yaw)
-        scores[start:stop, : block_scores.shape[1]] = block_scores
-        yaw[start:stop, : block_yaw.shape[1]] = block_yaw
-    return scores, yaw
-
-
-def score_blocks(descriptor: Descriptor, descriptors: np.ndarray, exclusion: int, query_block: int = QUERY_BLOCK):
-    """Yield (start, stop, scores, yaw): float32 (stop - start, P) rows of queries start..stop-1 of the
-    within-sequence matrix, NaN outside the valid past.
-
-    Each block is scored against only the database prefix P = stop - exclusion
-    that some query of the block may use; blocks without any valid pair are
-    skipped. Both storages score through these blocks, so their values are the
-    same floats.
-    """
-    if exclusion < 0:
-        raise ValueError(f"exclusion must be >= 0, got {exclusion}")
-    n = len(descriptors)
-    for start in range(0, n, query_block):
-        stop = min(start + query_block, n)
-        past = stop - exclusion  # database t <= q - exclusion for the block's last query q = stop - 1
-        if past <= 0:
-            continue
-        block_scores, block_yaw = descriptor.distances(descriptors[start:stop], descriptors[:past])
-        _check_result(descriptor, block_scores, block_yaw, (stop - start, past))
-        invalid = np.arange(past)[None, :] > np.arange(start, stop)[:, None] - exclusion
-        scores = np.where(invalid, np.nan, np.asarray(block_scores, dtype=np.float32))
-        yaw = np.where(invalid, np.nan, np.asarray(block_yaw, dtype=np.float32))
-        yield start, stop, scores, yaw
-
-
-def cross_score_matrix(
-    descriptor: Descriptor, queries: np.ndarray, database: np.ndarray, query_block: int = QUERY_BLOCK
-) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-sequence (Nq, Nd) float32 scores and yaw estimates of every query against every database keyframe."""
-    scores = np.empty((len(queries), len(database)), dtype=np.float32)
-    yaw = np.empty(scores.shape, dtype=np.float32)
-    for start in range(0, len(queries), query_block):
-        stop = min(start + query_block, len(queries))
-        block_scores, block_yaw = descriptor.distances(queries[start:stop], database)
-        _check_result(descriptor, block_scores, block_yaw, (stop - start, len(database)))
-        scores[start:stop], yaw[start:stop] = block_scores, block_yaw
-    return scores, yaw
-
-
-def _check_result(descriptor: Descriptor, scores: np.ndarray, yaw: np.ndarray, shape: tuple[int, int]) -> None:
-    name = type(descriptor).__name__
-    for what, array in (("scores", scores), ("yaw", yaw)):
-        if np.shape(array) != shape:
-            raise ValueError(f"{name}.distances returned {what} of shape {np.shape(array)}, expected {shape}")
-    if np.isnan(scores).any():
-        raise ValueError(f"{name}.distances returned NaN scores; a family must score every pair it is given")
-
-
-def top_m(scores: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per query, the m lowest valid scores: (N, m) database indices (-1 = none) and scores (NaN = none).
-
-    Ties are broken by the lower database index.
-    """
-    filled = np.where(np.isnan(scores), np.inf, scores)
-    order = np.argsort(filled, axis=1, kind="stable")[:, :m]
-    best = np.take_along_axis(filled, order, axis=1)
-    missing = ~np.isfinite(best)
-    return np.where(missing, -1, order), np.where(missing, np.nan, best).astype(np.float32)
-
-
-def take_pairs(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """(N, m) float32 entries ``values[q, idx[q, j]]``, NaN where ``idx`` is -1 (e.g. the yaw of the top-M)."""
-    taken = np.take_along_axis(values, np.maximum(idx, 0), axis=1)
-    return np.where(idx >= 0, taken, np.nan).astype(np.float32)
-
+from qcsa.scores.retrieval import take_pairs, top_m
 
 #: The storages of a score file; ``scores.storage: auto`` picks one with :func:`resolve_storage`.
 STORAGES = ("dense", "paths")
@@ -397,119 +291,4 @@ def _stored_pairs(arrays: dict[str, np.ndarray], n_queries: int, path: str | Pat
         null=arrays["pair_null"],
         h_max=int(arrays["h_max"]),
         directions=tuple(int(d) for d in np.atleast_1d(arrays["directions"])),
-    )
-
-
-def null_sample_keys(n: int, exclusion: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Sorted flat keys q * n + t of ``count`` valid pairs (t <= q - exclusion) of an n-keyframe sequence, drawn
-    uniformly without replacement; every valid pair when there are at most ``count``.
-
-    Valid pairs are ranked in key order (row by row), so the full set comes out
-    in the order of ``np.nonzero`` on the dense matrix.
-    """
-    per_query = np.maximum(np.arange(n, dtype=np.int64) - exclusion + 1, 0)
-    first = np.concatenate([[0], np.cumsum(per_query)])  # rank of the pair (q, 0)
-    total = int(first[-1])
-    ranks = np.arange(total) if total <= count else np.sort(rng.choice(total, size=count, replace=False))
-    q = np.searchsorted(first, ranks, side="right") - 1
-    return q * n + (ranks - first[q])
-
-
-def paths_score_file(
-    name: str,
-    seq: str,
-    descriptor: Descriptor,
-    descriptors: np.ndarray,
-    exclusion: int,
-    *,
-    m: int,
-    directions: list[int] | tuple[int, ...],
-    h_max: int,
-    null_pairs: int,
-    rng: np.random.Generator,
-    query_block: int = QUERY_BLOCK,
-    on_block: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-) -> ScoreFile:
-    """The "paths" score file of descriptor ``name`` on sequence ``seq``, never holding the N x N matrix.
-
-    Each query block of :func:`score_blocks` gives its rows' top-m (ties to the
-    lower index, as :func:`top_m`), then the block's rows of every candidate path
-    of the anchors scored so far (paths reach h_max - 1 rows past their anchor)
-    and of the null sample (:func:`null_sample_keys`) are kept and the block is
-    dropped. Memory: one block (query_block x N) plus the kept pairs. ``on_block(start, scores, yaw)`` sees
-    every scored block before it is dropped (SeqSLAM's search, :mod:`qcsa.admission.seqslam`).
-    """
-    n = len(descriptors)
-    null_keys = null_sample_keys(n, exclusion, null_pairs, rng)
-    topm_idx = np.full((n, m), -1, dtype=np.int64)
-    topm_score = np.full((n, m), np.nan, dtype=np.float32)
-    topm_yaw = np.full((n, m), np.nan, dtype=np.float32)
-    kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    for start, stop, scores, yaw in score_blocks(descriptor, descriptors, exclusion, query_block):
-        if on_block is not None:
-            on_block(start, scores, yaw)
-        padded = np.pad(scores, ((0, 0), (0, max(m - scores.shape[1], 0))), constant_values=np.nan)
-        idx, best = top_m(padded, m)
-        topm_idx[start:stop], topm_score[start:stop] = idx, best
-        topm_yaw[start:stop] = take_pairs(yaw, idx)  # idx < P: the padding is NaN, never chosen
-        first = max(0, start - h_max + 1)
-        paths = anchored_paths(
-            np.arange(first, stop), topm_idx[first:stop], directions, (1, h_max),
-            n_query=n, n_database=n, exclusion=exclusion,
-        )  # fmt: skip
-        in_block = paths.exists & (paths.query_idx >= start) & (paths.query_idx < stop)
-        path_keys = paths.query_idx[in_block] * n + paths.db_idx[in_block]
-        null_block = null_keys[np.searchsorted(null_keys, start * n) : np.searchsorted(null_keys, stop * n)]
-        keys = np.unique(np.concatenate([path_keys, null_block]))
-        rows, columns = keys // n - start, keys % n
-        kept.append((keys, scores[rows, columns], yaw[rows, columns]))
-    keys, pair_scores, pair_yaw = (
-        np.concatenate([block[i] for block in kept]) if kept else np.zeros(0, dtype=dtype)
-        for i, dtype in enumerate((np.int64, np.float32, np.float32))
-    )
-    null = np.isin(keys, null_keys, assume_unique=True)
-    pairs = StoredPairs(n, keys, pair_scores, pair_yaw, null, int(h_max), tuple(int(d) for d in directions))
-    return ScoreFile(name, seq, seq, exclusion, None, None, topm_idx, topm_score, topm_yaw, pairs)
-
-
-@dataclass(frozen=True)
-class RetrievalQuality:
-    """Top-1 outcome over queries that have a true revisit in the valid past."""
-
-    revisit_queries: int
-    recall_at_1: float
-    wrong_far_top1: float
-
-
-def retrieval_quality(
-    positions_xy: np.ndarray,
-    top1: np.ndarray,
-    exclusion: int,
-    revisit_radius_m: float,
-    wrong_far_m: float,
-) -> RetrievalQuality:
-    """Recall@1 and the wrong-far rate of top-1 retrieval, from reference positions.
-
-    A query q has a true revisit when some keyframe t <= q - exclusion lies
-    within ``revisit_radius_m`` (horizontal, any heading). Among those queries,
-    recall@1 is the share whose top-1 lies within ``revisit_radius_m`` and the
-    wrong-far rate the share whose top-1 lies farther than ``wrong_far_m``
-    (a look-alike place). Rates are NaN when no query has a revisit.
-    """
-    positions_xy = np.asarray(positions_xy, dtype=np.float64)
-    top1 = np.asarray(top1)
-    t, q = planar_pairs_within(positions_xy, revisit_radius_m).T  # t < q
-    close = np.linalg.norm(positions_xy[q] - positions_xy[t], axis=-1) <= revisit_radius_m
-    has_revisit = np.full(len(positions_xy), exclusion <= 0)  # exclusion 0: t = q itself is a revisit
-    has_revisit[q[close & (t <= q - exclusion)]] = True
-    has_revisit &= top1 >= 0
-    count = int(has_revisit.sum())
-    if count == 0:
-        return RetrievalQuality(0, float("nan"), float("nan"))
-    queries = np.flatnonzero(has_revisit)
-    top1_distance = np.linalg.norm(positions_xy[queries] - positions_xy[top1[queries]], axis=-1)
-    return RetrievalQuality(
-        count,
-        float(np.mean(top1_distance <= revisit_radius_m)),
-        float(np.mean(top1_distance > wrong_far_m)),
     )

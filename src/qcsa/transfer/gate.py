@@ -1,4 +1,4 @@
-"""The shared G-ICP gate on cross-sequence pairs of the fixed-transfer evaluation (:mod:`qcsa.transfer_evaluation`).
+"""The shared G-ICP gate on cross-sequence pairs of the fixed-transfer evaluation (:mod:`qcsa.transfer.evaluation`).
 
 A transfer pair registers database scan t of one sequence onto query scan q of another. The library's
 gate (:func:`qcsa.gate.cache.run_gate`: registration, cache, gate table) works on one scan store, so the

@@ -40,7 +40,7 @@ class AnchorsFormatError(QcsaFormatError):
 def minimum_transfer_keyframes(n_max: int, segment_steps: str, cfg: AnchorConfig) -> int:
     """Keyframes a transfer sequence needs for one full segment of ``n_max`` positions from its first anchor: the
     segment steps one keyframe (``segment_steps`` "keyframes") or one query-anchor spacing ("anchors";
-    :mod:`qcsa.transfer_evaluation`), so N >= (n_max - 1) step + 1."""
+    :mod:`qcsa.transfer.evaluation`), so N >= (n_max - 1) step + 1."""
     step = 1 if segment_steps == "keyframes" else max(1, round(cfg.query_spacing_m / cfg.trajectory_spacing_m))
     return (n_max - 1) * step + 1
 

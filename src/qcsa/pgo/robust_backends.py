@@ -1,10 +1,10 @@
 """Robust back ends for the same loop factors (beyond the paper; docs/architecture.md).
 
-Every back end optimises the SE(2) graph of :mod:`qcsa.pgo`: the same prior, odometry factors, initial
+Every back end optimises the SE(2) graph of :mod:`qcsa.pgo.graph`: the same prior, odometry factors, initial
 estimate (the odometry chain started at the anchor) and noise (``pgo.odometry_sigma``, ``pgo.loop_sigma``).
 They differ only in how they treat the loop factors. Back ends by name (``robust_backends.backends``):
 
-* ``gaussian``: the paper's back end, :func:`qcsa.pgo_evaluation.optimise_sequence` unchanged (Table I's ATE).
+* ``gaussian``: the paper's back end, :func:`qcsa.pgo.evaluation.optimise_sequence` unchanged (Table I's ATE).
 * ``huber``, ``cauchy``, ``dcs``: each loop factor's Gaussian noise wrapped in ``gtsam.noiseModel.Robust``
   with ``mEstimator.Huber(huber_k)``, ``Cauchy(cauchy_k)`` or ``DCS(dcs_phi)``, block reweighting: the loss
   acts on the norm e of the loop's whitened 3-vector residual. GTSAM's weights w(e): Huber 1 for |e| <= k,
@@ -16,21 +16,21 @@ They differ only in how they treat the loop factors. Back ends by name (``robust
   inlier while its cost 0.5 ||r||^2 (whitened by the loop noise) is at most 0.5 chi2_3(inlier_probability)
   (``setInlierCostThresholdsAtProbability``). A loop factor is kept when its final GNC weight is at least
   :data:`GNC_KEPT_WEIGHT` (TLS weights end at 0 or 1).
-* ``pcm``: pairwise consistency (:func:`pairwise_consistency`): two loop factors are consistent when the
+* ``pcm``: pairwise consistency (:func:`qcsa.pgo.pcm.pairwise_consistency`): two loop factors are consistent when the
   cycle they close through the odometry chain has squared Mahalanobis norm at most chi2_3(inlier_probability)
   under the first-order covariance of both loop noises and every odometry step on the cycle; the largest set
   of mutually consistent loop factors (maximum clique, networkx) is kept and goes to the ``gaussian`` back end.
 
 Evaluation cap per back end (the paper caps LM at ``pgo.max_evaluations`` nonlinear error evaluations):
 
-* ``gaussian``, ``pcm``: exactly the paper's cap (:mod:`qcsa.pgo`); PCM's clique search is not an optimiser.
+* ``gaussian``, ``pcm``: exactly the paper's cap (:mod:`qcsa.pgo.graph`); PCM's clique search is not an optimiser.
 * M-estimators: the same cap, enforced the same way (an error-evaluation counter factor in the graph).
 * GNC: GTSAM offers no evaluation cap inside ``GncOptimizer``. Each inner LM solve has ``maxIterations =
   pgo.max_evaluations`` (GTSAM's defaults otherwise) and GNC runs at most ``gnc_max_iterations`` outer steps;
   nothing caps the total. Counted and reported through the inner LM's ``iterationHook``: ``iterations``, the
   LM iterations summed over every inner solve, and ``solves``, the inner solves (GNC's initial solve plus one
   per outer iteration). Error evaluations are not observable (GNC re-weights by cloning factors, which the
-  counter factor of :mod:`qcsa.pgo` does not support) and are reported as missing.
+  counter factor of :mod:`qcsa.pgo.graph` does not support) and are reported as missing.
 """
 
 from __future__ import annotations
@@ -41,26 +41,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gtsam
-import networkx as nx
 import numpy as np
 import pandas as pd
-from scipy.stats import chi2
 
 from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, PgoConfig, RobustBackendsConfig
-from qcsa.diagnostics.factor_quality import harmful
 from qcsa.io.atomic import atomic_write
 from qcsa.io.sequence import planar_poses
-from qcsa.metrics import ate_xy_rmse, max_xy_error
-from qcsa.pgo import diagonal_noise, graph_poses, optimize_pose_graph, pose_graph
-from qcsa.pgo_evaluation import optimise_sequence
-from qcsa.poses import (
-    se2_compose,
-    se2_relative,
-    stacked_matmul,
-    symmetric_3x3_quadratic_inverse,
-    wrap_angle,
-)
+from qcsa.metrics.factor_quality import harmful
+from qcsa.metrics.trajectory import ate_xy_rmse, max_xy_error
+from qcsa.pgo.evaluation import optimise_sequence
+from qcsa.pgo.graph import diagonal_noise, graph_poses, optimize_pose_graph, pose_graph
+from qcsa.pgo.pcm import maximum_consistent_set, pairwise_consistency
 
 log = logging.getLogger(__name__)
 
@@ -124,8 +116,8 @@ def optimize_with_loop_noise(
     config: PgoConfig,
     loop_noise: gtsam.noiseModel.Base,
 ) -> BackendResult:
-    """LM on the :mod:`qcsa.pgo` graph with ``loop_noise`` on the loop factors, under the paper's evaluation
-    cap (:func:`qcsa.pgo.optimize_pose_graph`); every factor counts as kept."""
+    """LM on the :mod:`qcsa.pgo.graph` graph with ``loop_noise`` on the loop factors, under the paper's evaluation
+    cap (:func:`qcsa.pgo.graph.optimize_pose_graph`); every factor counts as kept."""
     result = optimize_pose_graph(odometry, pairs, measurements, anchor=anchor, config=config, loop_noise=loop_noise)
     return BackendResult(
         result.poses, np.ones(len(pairs), bool), result.evaluations, result.iterations, result.budget_exhausted
@@ -179,123 +171,6 @@ def optimize_gnc(
     )  # fmt: skip
 
 
-# --------------------------------------------------------------------------- PCM
-
-
-def se2_adjoint(poses: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) adjoint maps of (..., 3) planar poses in GTSAM's tangent order (x, y, theta):
-    ``T exp(xi) = exp(Ad_T xi) T``."""
-    poses = np.asarray(poses, dtype=np.float64)
-    c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
-    adjoint = np.zeros((*poses.shape[:-1], 3, 3))
-    adjoint[..., 0, 0], adjoint[..., 0, 1], adjoint[..., 0, 2] = c, -s, poses[..., 1]
-    adjoint[..., 1, 0], adjoint[..., 1, 1], adjoint[..., 1, 2] = s, c, -poses[..., 0]
-    adjoint[..., 2, 2] = 1.0
-    return adjoint
-
-
-def se2_log(poses: np.ndarray) -> np.ndarray:
-    """(..., 3) SE(2) logarithm (GTSAM's ``Pose2.Logmap``) of (..., 3) planar poses: (V^-1 t, theta)."""
-    poses = np.asarray(poses, dtype=np.float64)
-    theta = wrap_angle(poses[..., 2])
-    small = np.abs(theta) < 1e-6
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)  # sin(theta) / theta
-    b = np.where(small, theta / 2.0, (1.0 - np.cos(safe)) / safe)  # (1 - cos(theta)) / theta
-    x, y = poses[..., 0], poses[..., 1]
-    norm = a**2 + b**2
-    return np.stack([(a * x + b * y) / norm, (a * y - b * x) / norm, theta], axis=-1)
-
-
-def _sandwich(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
-    """A C A^T for stacked (..., 3, 3) A (BLAS-free products, :func:`qcsa.poses.stacked_matmul`)."""
-    return stacked_matmul(stacked_matmul(outer, inner), np.swapaxes(outer, -1, -2))
-
-
-def _inverse(poses: np.ndarray) -> np.ndarray:
-    return se2_relative(poses, np.zeros_like(poses))
-
-
-def _covariance(sigma: list[float]) -> np.ndarray:
-    metres, degrees = sigma
-    return np.diag([metres**2, metres**2, np.deg2rad(degrees) ** 2])
-
-
-def cycle_distances(odometry: np.ndarray, pairs: np.ndarray, measurements: np.ndarray, config: PgoConfig) -> np.ndarray:
-    """(M, M) symmetric squared Mahalanobis norms of the cycles closed by two loop factors (diagonal 0).
-
-    With odometry poses X, loop i's world correction is D_i = X_q Z_i X_t^-1 (identity when the loop agrees
-    with the odometry). Loops i and j close the cycle q_i -> t_i -> t_j -> q_j -> q_i (loop i, odometry,
-    loop j reversed, odometry), which conjugated into the world frame is D_i D_j^-1. Its residual
-    r = Log(D_i D_j^-1) has, to first order, the covariance of
-    w = Ad(D_j X_ti) zeta_i - Ad(D_j X_tj) zeta_j + Ad(D_j) (eta_tj - eta_ti) + (eta_qi - eta_qj),
-    where zeta are the loop noises and eta_k the world-frame odometry error at keyframe k, a random walk with
-    step covariance Ad(X_k+1) Sigma_odo Ad(X_k+1)^T (odometry steps shared by both chains count once, with
-    both signs). The norm is r^T Cov(w)^-1 r, evaluated for i < j (table order) and mirrored.
-    """
-    odometry = np.asarray(odometry, dtype=np.float64)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    measurements = np.asarray(measurements, dtype=np.float64).reshape(-1, 3)
-    m = len(pairs)
-    distances = np.zeros((m, m))
-    loop_cov, odometry_cov = _covariance(config.loop_sigma), _covariance(config.odometry_sigma)
-    step_adjoint = se2_adjoint(odometry[1:])
-    walk = np.concatenate(
-        [np.zeros((1, 3, 3)), np.cumsum(_sandwich(step_adjoint, odometry_cov), axis=0)]
-    )
-    q, t = pairs[:, 0], pairs[:, 1]
-    corrections = se2_compose(se2_compose(odometry[q], measurements), _inverse(odometry[t]))
-    for i in range(m - 1):
-        j = np.arange(i + 1, m)
-        residual = se2_log(se2_compose(np.broadcast_to(corrections[i], (len(j), 3)), _inverse(corrections[j])))
-        ad_j = se2_adjoint(corrections[j])
-        loop_i = se2_adjoint(se2_compose(corrections[j], np.broadcast_to(odometry[t[i]], (len(j), 3))))
-        loop_j = se2_adjoint(se2_compose(corrections[j], odometry[t[j]]))
-        t_lo, t_hi = np.minimum(t[i], t[j]), np.maximum(t[i], t[j])
-        q_lo, q_hi = np.minimum(q[i], q[j]), np.maximum(q[i], q[j])
-        lo, hi = np.maximum(t_lo, q_lo), np.minimum(t_hi, q_hi)
-        shared = walk[np.maximum(hi, lo)] - walk[lo]  # the steps on both chains (none: zero)
-        sign = (np.sign(t[j] - t[i]) * np.sign(q[i] - q[j]))[:, None, None]
-        cross = stacked_matmul(ad_j, shared)
-        covariance = (
-            _sandwich(ad_j, walk[t_hi] - walk[t_lo])
-            + (walk[q_hi] - walk[q_lo])
-            + sign * (cross + cross.transpose(0, 2, 1))
-            + _sandwich(loop_i, loop_cov)
-            + _sandwich(loop_j, loop_cov)
-        )
-        distance = symmetric_3x3_quadratic_inverse(covariance, residual)
-        distances[i, j] = distances[j, i] = distance
-    return distances
-
-
-def pairwise_consistency(
-    odometry: np.ndarray, pairs: np.ndarray, measurements: np.ndarray, config: PgoConfig, probability: float
-) -> np.ndarray:
-    """(M, M) symmetric bool: the cycle of loop factors i and j (:func:`cycle_distances`) is within the
-    chi-square bound chi2_3(probability) (diagonal True)."""
-    return cycle_distances(odometry, pairs, measurements, config) <= chi2.ppf(probability, 3)
-
-
-def maximum_consistent_set(consistent: np.ndarray) -> np.ndarray:
-    """(M,) bool: a maximum clique of the (M, M) consistency graph, exact.
-
-    Solved per connected component of the inconsistency graph (the complement): factors in different
-    components are all pairwise consistent, so the union of the components' maximum cliques (networkx's
-    ``max_weight_clique``, unit weights) is a maximum clique. A factor consistent with every other is kept.
-    """
-    inconsistent = nx.from_numpy_array((~consistent).astype(np.int8))  # the diagonal is consistent: no loops
-    kept = np.zeros(len(consistent), dtype=bool)
-    for component in nx.connected_components(inconsistent):
-        nodes = sorted(component)
-        graph = nx.Graph()
-        graph.add_nodes_from(nodes)
-        graph.add_edges_from((a, b) for a in nodes for b in nodes if a < b and consistent[a, b])
-        clique, _ = nx.max_weight_clique(graph, weight=None)
-        kept[clique] = True
-    return kept
-
-
 # --------------------------------------------------------------------------- by name
 
 
@@ -342,7 +217,7 @@ def evaluate_backend(
     """One back end on one policy's factors: a row (:data:`RUN_COLUMNS`) per descriptor and sequence.
 
     Factors are true when ``reference_positive`` (the paper's label) and harmful by the diagnostics thresholds
-    (:func:`qcsa.diagnostics.factor_quality.harmful`); ``true_kept``, ``false_rejected`` and
+    (:func:`qcsa.metrics.factor_quality.harmful`); ``true_kept``, ``false_rejected`` and
     ``harmful_rejected`` count those factors the back end kept or rejected. ATE in metres, ``seconds`` the
     back end's wall time on the graph, ``evaluations`` empty for GNC.
     """

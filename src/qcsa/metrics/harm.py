@@ -5,10 +5,10 @@ Both judge a factor by its measurement (``error_m``, ``error_deg`` of a factor t
 
 * ``n_harmful``: factors whose measurement is off the reference relative pose by at least
   ``diagnostics.harmful_error_m`` or ``diagnostics.harmful_error_deg``
-  (:func:`qcsa.diagnostics.factor_quality.harmful`);
+  (:func:`qcsa.metrics.factor_quality.harmful`);
 * ``n_correct_measurement``: factors, true or false, whose measurement lies within the tolerance that
   defines a reference loop (``labels.loop_max_distance_m``, ``labels.loop_max_rotation_deg``;
-  :func:`qcsa.diagnostics.factor_quality.correct_measurement`). Measurement precision is their share of all
+  :func:`qcsa.metrics.factor_quality.correct_measurement`). Measurement precision is their share of all
   factors.
 
 Counts pool over sequences and descriptors by addition; rates are ratios of the pooled counts.
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, LabelsConfig
-from qcsa.diagnostics.factor_quality import correct_measurement, harmful
+from qcsa.metrics.factor_quality import correct_measurement, harmful
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,13 @@
 """Fixed-transfer overlap admission on anchors (paper Sec. IV-B, HeLiPR paragraph; Table VI ``helipr_fixed``).
 
 An evaluation pairs a query sequence with a database sequence of the transfer route family
-(``transfer.pairs``). Its anchors (``transfer/anchors/<query>__<database>.npz``, :mod:`qcsa.transfer_anchors`)
+(``transfer.pairs``). Its anchors (``transfer/anchors/<query>__<database>.npz``, :mod:`qcsa.transfer.anchors`)
 are query keyframes every 10 m and database keyframes every 5 m of the dense 1.0 m keyframes; an anchor
 pair is reference-positive when closer than 7.5 m and a hard negative when farther than 20 m. A query
 group is one query anchor evaluated on one pair with one descriptor family.
 
 **Retrieval.** Per query anchor, the top-M database anchors (``retrieval.top_m``; lower score first, ties
-to the lower index, :func:`qcsa.scores.top_m`) of the dense cross-sequence score matrix
+to the lower index, :func:`qcsa.scores.retrieval.top_m`) of the dense cross-sequence score matrix
 (``transfer/scores/<descriptor>/<query>__<database>.npz``, every query keyframe against every database
 keyframe) restricted to the anchors.
 
@@ -37,11 +37,11 @@ sequence, so a path only has to stay inside both sequences):
   with the fixed accept/reject boundaries along each candidate's paths, under the generic / hard-negative
   null map; pair-level (several candidates of one query may pass). No gate (Table V's Stages 1-2).
 * ``qcsa``: the best segment of each query anchor under the hard-negative map triggers at Z_q >= a_delta;
-  its representative pairs go to the G-ICP gate (:mod:`qcsa.transfer_gate`), and the query accepts its
+  its representative pairs go to the G-ICP gate (:mod:`qcsa.transfer.gate`), and the query accepts its
   segment's anchor pair (q, t_m*) when at least one representative passes. Every query group counts on its
   own: no pose graph is built, so the library's same-cluster suppression does not apply.
 
-**Metrics** (:class:`PolicyOutcome`, :class:`qcsa.metrics.FactorCounts` on anchor pairs): TP / FP are the
+**Metrics** (:class:`PolicyOutcome`, :class:`qcsa.metrics.counts.FactorCounts` on anchor pairs): TP / FP are the
 accepted reference-positive / other anchor pairs, Acc. = TP + FP, P = TP / Acc., R = TP / the
 reference-positive anchor pairs of the evaluation (every (query anchor, database anchor) pair closer than
 7.5 m, retrieved or not), FA/1k = 1000 FP / query groups, HN-acc = accepted / retrieved (top-M) hard
@@ -66,10 +66,11 @@ from qcsa.config import GateConfig, LlrTestConfig
 from qcsa.gate.table import lookup, passes_gate
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
-from qcsa.metrics import FactorCounts, HardNegativeCounts, hard_negative_counts
-from qcsa.scores import ScoreFile, top_m
+from qcsa.metrics.counts import FactorCounts, HardNegativeCounts, hard_negative_counts
+from qcsa.scores.retrieval import top_m
+from qcsa.scores.storage import ScoreFile
 from qcsa.segments import BestSegments, SegmentPaths, anchored_paths, best_segments, pair_values, path_scores
-from qcsa.transfer_anchors import TransferAnchors
+from qcsa.transfer.anchors import TransferAnchors
 
 #: The policies of Table VI in row order.
 TRANSFER_POLICIES = ("top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa")

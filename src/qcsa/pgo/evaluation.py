@@ -1,14 +1,14 @@
 """From factors to outcomes: SE(2) pose graphs per sequence and their metrics (paper Sec. IV-B).
 
-A policy's factors of one sequence go into :func:`qcsa.pgo.optimize_pose_graph`
+A policy's factors of one sequence go into :func:`qcsa.pgo.graph.optimize_pose_graph`
 with the odometry and the reference's first pose as the anchor; with no
 factors the graph returns the odometry itself (the odometry-only run). The
-trajectories become a trajectory table (:mod:`qcsa.trajectory_table`), the
-metrics one :class:`qcsa.metrics.MetricsRecord`: counts of the factors,
+trajectories become a trajectory table (:mod:`qcsa.pgo.trajectories`), the
+metrics one :class:`qcsa.metrics.record.MetricsRecord`: counts of the factors,
 their measurement check against the reference-loop tolerance
 (``labels.loop_max_distance_m`` in translation, ``labels.loop_max_rotation_deg``
 in rotation), the harmful and correctly measured factors
-(:mod:`qcsa.diagnostics.harm`), ATE and the optimiser's effort, per sequence.
+(:mod:`qcsa.metrics.harm`), ATE and the optimiser's effort, per sequence.
 """
 
 from __future__ import annotations
@@ -21,20 +21,14 @@ import pandas as pd
 
 from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
-from qcsa.diagnostics.harm import harm_counts
 from qcsa.io.sequence import planar_poses
 from qcsa.labels import ReferenceLabels
-from qcsa.metrics import (
-    MetricsRecord,
-    PgoStats,
-    SequenceMetrics,
-    ate_xy_rmse,
-    factor_counts,
-    max_xy_error,
-    measurement_check,
-)
-from qcsa.pgo import PgoResult, optimize_pose_graph
-from qcsa.trajectory_table import trajectory_rows
+from qcsa.metrics.counts import factor_counts, measurement_check
+from qcsa.metrics.harm import harm_counts
+from qcsa.metrics.record import MetricsRecord, PgoStats, SequenceMetrics
+from qcsa.metrics.trajectory import ate_xy_rmse, max_xy_error
+from qcsa.pgo.graph import PgoResult, optimize_pose_graph
+from qcsa.pgo.trajectories import trajectory_rows
 
 log = logging.getLogger(__name__)
 
