@@ -1,6 +1,6 @@
 """Write workflow/schemas/config.schema.json from the typed config model (for docs and editors).
 
-Run after changing src/qcsa/config.py; tests/test_config.py checks the file is current.
+Run after changing a model in src/qcsa/config/; tests/test_config.py checks the file is current.
 """
 
 import json

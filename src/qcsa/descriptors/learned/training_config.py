@@ -14,11 +14,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-if TYPE_CHECKING:
-    from qcsa.config import PipelineConfig
+from qcsa.config.base import NonNegativeFloat, PositiveFloat, PositiveInt
 
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
+if TYPE_CHECKING:
+    from qcsa.config.root import PipelineConfig
 
 
 class _Training(BaseModel):
@@ -29,7 +28,7 @@ class _Training(BaseModel):
     steps: PositiveInt
     seed: int
     learning_rate: PositiveFloat
-    weight_decay: Annotated[float, Field(ge=0)]
+    weight_decay: NonNegativeFloat
     positive_m: PositiveFloat
     negative_m: PositiveFloat
 
