@@ -102,6 +102,12 @@ def test_exported_json_schema_is_current():
     assert exported == config_json_schema(), "run: python tools/export_config_schema.py"
 
 
+def test_config_readme_describes_every_section_in_file_order(default_config):
+    readme = (ROOT / "config" / "README.md").read_text()
+    sections = readme[: readme.index("\n## Overlays")]
+    assert re.findall(r"^- \*\*`(\w+)`\*\*:", sections, flags=re.MULTILINE) == list(default_config)
+
+
 def test_run_descriptors_selects_entries_and_keeps_the_aliasing_descriptor(default_config):
     assert validate_config(default_config).run_descriptor_names() == list(default_config["descriptors"])
     default_config["run_descriptors"] = ["minkloc3d_v2", "scan_context_pp"]
