@@ -1,7 +1,3 @@
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -27,32 +23,6 @@ def one_torch_thread():
     torch.set_num_threads(threads)
 
 
-def run_snakemake(workdir, *args, snakefile=ROOT / "Snakefile", timeout=2400, env=None):
-    """``snakemake -j2`` in ``workdir`` on config/test.yaml (given last: --configfile takes several values);
-    ``env``: the environment variables to add to this process's."""
-    command = [
-        sys.executable, "-m", "snakemake", "-j2",
-        "--snakefile", str(snakefile),
-        "--directory", str(workdir),
-        *args,
-        "--configfile", str(ROOT / "config" / "test.yaml"),
-    ]  # fmt: skip
-    environment = None if env is None else {**os.environ, **env}
-    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=environment)
-
-
-@pytest.fixture(scope="session")
-def finished_workflow(tmp_path_factory) -> Path:
-    """A working directory in which `snakemake all` on config/test.yaml has completed (run once per session).
-
-    Tests that change it must work on a copy (:func:`copy_workdir`).
-    """
-    workdir = tmp_path_factory.mktemp("workflow")
-    result = run_snakemake(workdir, "all")
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    return workdir
-
-
 @pytest.hookimpl(tryfirst=True)  # before pytest-xdist's hook reads the group markers
 def pytest_collection_modifyitems(items):
     """Work units for pytest-xdist's ``--dist loadgroup`` (pyproject.toml): the tests of the shared finished run
@@ -66,8 +36,3 @@ def pytest_collection_modifyitems(items):
         item.add_marker(pytest.mark.xdist_group("finished_workflow" if shares_the_run(item) else item.module.__name__))
     items.sort(key=lambda item: (not shares_the_run(item), item.get_closest_marker("workflow") is None))
 
-
-def copy_workdir(source: Path, destination: Path) -> Path:
-    """A copy of a finished working directory, timestamps and Snakemake metadata included."""
-    shutil.copytree(source, destination, symlinks=True, copy_function=shutil.copy2)
-    return destination

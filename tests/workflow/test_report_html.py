@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from tests.conftest import run_snakemake
+from tests.workflow.conftest import run_snakemake
 
 pytestmark = pytest.mark.workflow
 

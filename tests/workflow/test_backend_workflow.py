@@ -15,7 +15,8 @@ import yaml
 from qcsa.admission.factors import FactorSet
 from qcsa.admission.proposals import read_proposals
 from qcsa.gate import lookup, read_gate_table
-from tests.conftest import ROOT, copy_workdir, run_snakemake
+from tests.conftest import ROOT
+from tests.workflow.conftest import copy_workdir, run_snakemake
 
 pytestmark = pytest.mark.workflow
 

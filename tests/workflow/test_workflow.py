@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import copy_workdir, run_snakemake
+from tests.workflow.conftest import copy_workdir, run_snakemake
 
 pytestmark = pytest.mark.workflow
 

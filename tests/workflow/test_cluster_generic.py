@@ -4,7 +4,8 @@ executor with the fake scheduler of profiles/cluster-generic (submit = run the j
 import numpy as np
 import pytest
 
-from tests.conftest import ROOT, run_snakemake
+from tests.conftest import ROOT
+from tests.workflow.conftest import run_snakemake
 
 pytestmark = pytest.mark.workflow
 
