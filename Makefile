@@ -28,6 +28,6 @@ lint: setup
 
 setup: $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml tools/setup.sh envs/map_closures.txt
+$(VENV)/.installed: pyproject.toml tools/setup.sh envs/map_closures.txt envs/map_closures_random_device.c
 	bash tools/setup.sh "$(VENV)" "$(PYTHON)"
 	touch $@

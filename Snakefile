@@ -12,6 +12,8 @@
 #   factors/<policy>/<descriptor>.parquet        inserted loop factors with measurements
 #   pgo/<policy>/<descriptor>.parquet            optimised SE(2) poses; metrics/<policy>/<descriptor>.json
 #   llr_stages/<stage>/<descriptor>.json         pair-level LLR ablation stages (Table V)
+#   map_closures/closures/<seq>.npz              MapClosures' local maps and closures; its policies' files carry
+#                                                the pseudo-family map_closures (factors/map_closures/map_closures...)
 #   tables/*.csv, figures/*                      tidy tables and figures
 #   <paper_tables_dir>/*.tex                     the paper's tables (tracked)
 # Logs: logs/<dataset>/<rule>/<wildcards>.log; timings: results/<dataset>/benchmarks/.
@@ -70,7 +72,7 @@ rule all:
         expand(rules.score_distributions.output[0], descriptor=DESCRIPTORS),
         rules.lib_sparse_table.output,
         rules.icp_dependence_table.output,
-        expand(rules.trajectory_figures.output, policy=LIB_SPARSE_POLICIES),
+        expand(rules.trajectory_figures.output, policy=PLAN.lib_sparse_policies),
         expand(rules.llr_figure.output[0], descriptor=DESCRIPTORS),
         rules.qcs_sensitivity_table.output,
         rules.qcs_ablation_table.output,
@@ -81,6 +83,7 @@ rule all:
         rules.calibration_validity.output,
         rules.admission_funnel.output,
         rules.robust_backends_table.output,
+        rules.map_closures_table.output,
         *([rules.helipr_fixed_table.output, rules.transfer_retrieval_table.output] if TRANSFER_STUDY else []),
 
 

@@ -666,8 +666,8 @@ pgo:
 
 # Beyond the paper: the same factors under robust back ends (qcsa.pgo.robust_backends; the pgo noise above).
 robust_backends:
-  # Factor policies studied.
-  policies: [qcsa, top1, seqslam]
+  # Factor policies studied (MapClosures' two: qcsa.admission.map_closures_factors).
+  policies: [qcsa, top1, seqslam, map_closures, map_closures_gicp]
   # Back ends: gaussian (the paper's LM), huber / cauchy / dcs (GTSAM M-estimators on the loop factors),
   # gnc_tls / gnc_gm (GTSAM GncOptimizer), pcm (pairwise-consistency maximum clique, then gaussian).
   backends: [gaussian, huber, cauchy, dcs, gnc_tls, gnc_gm, pcm]
@@ -717,6 +717,11 @@ runtime:
   sequence: null
   # Timed repeats of the QCSA admission per descriptor family (ms/query: mean and min-max over them).
   repeats: 3
+  # Pairs timed per family for the gate cost: a uniform sample (seed 0) of the pairs Top1 and QCSA request on the
+  # timed sequence; null times every pair. 300 give the mean registration cost within about 3 % (standard error,
+  # per-pair spread ~35 % of the mean on the default run), while timing all ~10,000 pairs took 373 s in one
+  # thread at the end of the run.
+  gate_sample_pairs: 300
 
 # Sensitivity sweeps (Table III), one parameter at a time around the main point.
 sweeps:
@@ -913,23 +918,28 @@ transfer:
     # (one query anchor per pair, the database side the same distance).
     segment_steps: keyframes
 
-# MapClosures (PRBonn's map-closures 2.2.0, Gupta et al. ICRA 2024; issue 34) as a loop-closure engine, run in its
-# own venv (<venv>-map-closures, tools/setup.sh): local maps integrated along the odometry, its density-map
-# closures between them, each turned into a loop factor between the maps' anchor keyframes
-# (qcsa.admission.map_closures; `snakemake -j2 map_closures`, not in `all` yet). Rule for the values: chosen on the
-# training routes (training_sequences), never on the evaluation sequences. Not chosen yet: the package's defaults
-# where it has one, and the choice on train01-03 is open. tools/map_closures_parameters.py there (lengths 10-30 m,
-# resolutions 0.1-0.5 m, thresholds 3-20): at 0.5 m no closure candidate at all (a local map spans the 47 x 29 m
-# training room, a 94 x 58 px density image, and ORB skips a 31 px border), finer a few per route and mostly harmful
-# (off the reference relative pose by >= 1 m or 10 deg: look-alike aisles, often turned by 180 deg); the best,
-# 20 m / 0.2 m / 5, keeps 4 closures over the three routes, 2 of them correct.
+# MapClosures (PRBonn's map-closures 2.2.0, Gupta et al. ICRA 2024; issue 34) as a loop-closure front end, run in its
+# own venv (<venv>-map-closures, tools/setup.sh) with a fixed std::random_device (its RANSAC is then the same on every
+# run): local maps integrated along the odometry, its density-map closures between them, each turned into a loop
+# factor between the maps' middle keyframes (qcsa.admission.map_closures), the policies map_closures and
+# map_closures_gicp (paper_tables/map_closures.tex, the robust back ends, the claims).
+# Rule for the values, fixed before the sweep: on the training routes (training_sequences, never the evaluation
+# sequences), the setting with the most correct minus harmful closures summed over train01-03 (correct: the
+# measurement within diagnostics.harmful_error_m / _deg of the reference relative pose of the two anchors; harmful:
+# beyond), ties to the most correct closures, then to the package's defaults (threshold nearest 5, resolution
+# nearest 0.5 m), then to the length nearest 15 m. tools/map_closures_parameters.py (lengths 5, 10, 15, 20, 30 m x
+# resolutions 0.1, 0.15, 0.2, 0.3, 0.5 m x thresholds 3, 5, 8, 10, 15, 20; 11 min) chose 30 m / 0.2 m / 5: one
+# closure over the three routes, correct (net +1). Every other setting has net <= 0: at 0.5 m no candidate at all
+# (a local map spans the 47 x 29 m room, a 94 x 58 px density image, and ORB skips a 31 px border); finer and
+# shorter maps find more, mostly harmful (look-alike aisles, often turned by 180 deg), and the inliers do not tell
+# them apart (harmful candidates up to 21 inliers, 32 of them with >= 10; the correct ones 3-15). With 30 m maps a
+# route closes only past 150 m (MapClosures compares a map with those at least 4 earlier): on lib01-04 (70 m) none.
 map_closures:
   # A new local map every this much odometry travel, metres. The package has no such length: its pipeline
   # (map_closures.pipeline) starts a new map when the scan is more than KISS-ICP's max_range, 100 m, from the
-  # current map's first scan, which would leave our 70 m routes one map each (MapClosures compares a map only with
-  # maps at least 4 earlier). 15 m: the trial in issue 34 on lib05.
-  local_map_length_m: 15.0
+  # current map's first scan, which would leave our 70 m routes one map each.
+  local_map_length_m: 30.0
   # Density-map cell (bird's-eye point counts) and voxel size of the local maps, metres (package default 0.5).
-  density_map_resolution_m: 0.5
+  density_map_resolution_m: 0.2
   # A closure counts when it has more RANSAC inliers than this (package default 5, kept when > 5).
   inlier_threshold: 5

@@ -203,8 +203,8 @@ def test_table_lists_shortfalls_refuses_excess_and_writes_outputs(tmp_path):
     shortfalls = budget_shortfalls(descriptor_rows, POLICIES)
     assert [(s.policy, s.descriptor, s.factors, s.budget) for s in shortfalls] == [("seqslam", "d1", 7, 10)]
     diagnostics = validate_subset(DiagnosticsConfig, {"harmful_error_m": 1.0, "harmful_error_deg": 10.0})
-    caption = same_budget_caption(descriptor_budgets(descriptor_rows), shortfalls, 0.3, {"d1": "Desc_1"}, diagnostics)
-    assert "Desc\\_1 10, d2 6; 16 in total" in caption and "SeqSLAM on Desc\\_1 7 of 10" in caption
+    caption = same_budget_caption(descriptor_budgets(descriptor_rows), shortfalls, 0.3, diagnostics)
+    assert "d1 10, d2 6; 16 in total" in caption and "SeqSLAM on d1 7 of 10" in caption
     assert "at least 1\\,m or 10$^\\circ$" in caption
     assert "$\\delta=0.3$" in caption
     rows = same_budget_rows(descriptor_rows, POLICIES)

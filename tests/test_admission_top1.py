@@ -23,14 +23,14 @@ from qcsa.metrics.trajectory import ate_xy_rmse
 from qcsa.pgo.evaluation import optimise_sequence
 from qcsa.pgo.trajectories import read_trajectories, trajectory_rows, write_trajectories
 from qcsa.poses import reference_relative_poses, se2_integrate
-from qcsa.report.icp_dependence import AUDIT_ROWS, icp_dependence_rows
+from qcsa.report.icp_dependence import audit_row, icp_dependence_rows
 from qcsa.report.lib_sparse import (
     EDGES,
-    POLICY_BLOCKS,
     PRECISION,
     PolicyBlock,
     lib_sparse_latex,
     lib_sparse_rows,
+    policy_block,
 )
 from qcsa.scores.storage import ScoreFile
 from tests.metric_records import ate_values, record
@@ -331,7 +331,7 @@ def test_lib_sparse_aggregate_and_a_second_policy_block():
     assert odometry_row["descriptor"] == "Aggregate"
     assert (odometry_row["ate_mean"], odometry_row["ate_max"]) == (pytest.approx(0.58), 2.1)
 
-    blocks = [PolicyBlock("other", "Other", (EDGES, PRECISION)), POLICY_BLOCKS["top1"]]
+    blocks = [PolicyBlock("other", "Other", (EDGES, PRECISION)), policy_block("top1")]
     tex = lib_sparse_latex(rows, blocks, ["lidar_iris", "ring_pp"], "caption", "tab:lib_sparse")
     assert r"\begin{tabular}{l|rr|rrrrrrr}" in tex
     assert r"\multicolumn{2}{c|}{Other} & \multicolumn{7}{c}{Top1+G-ICP} \\" in tex
@@ -355,7 +355,7 @@ def test_harm_counts_pool_over_sequences_and_descriptors_and_survive_json(tmp_pa
     assert (rows.loc[("top1", "d1"), "harmful"], rows.loc[("top1", "Aggregate"), "harmful"]) == (2, 3)
     assert rows.loc[("top1", "Aggregate"), "correct_meas"] == 16
     assert rows.loc[("top1", "Aggregate"), "meas_precision"] == pytest.approx(16 / 20)
-    tex = lib_sparse_latex(rows.reset_index(), [POLICY_BLOCKS["top1"]], ["d1", "d2"], "caption", "tab:lib_sparse")
+    tex = lib_sparse_latex(rows.reset_index(), [policy_block("top1")], ["d1", "d2"], "caption", "tab:lib_sparse")
     assert r"\textbf{Aggregate} & \textbf{20} & \textbf{0.600}" in tex and r"\textbf{3} \\" in tex
 
 
@@ -370,7 +370,7 @@ def test_icp_dependence_rows_sum_over_descriptors():
             metrics_file("top1", "d2", 20, 40, 70, 100, 600, 0.4, 1.1, 25, 1),
         ],
     }
-    rows = icp_dependence_rows([AUDIT_ROWS["top1_gate_off"], AUDIT_ROWS["top1"]], metrics)
+    rows = icp_dependence_rows([audit_row("top1_gate_off"), audit_row("top1")], metrics)
     assert rows[["method", "gate"]].to_numpy().tolist() == [["Top1", "off"], ["Top1", "on"]]
     assert rows[["adm", "tp", "fp", "factors", "wrong_meas"]].to_numpy().tolist() == [
         [1000, 70, 930, 1020, 0],

@@ -123,12 +123,14 @@ def test_run_descriptors_selects_entries_and_keeps_the_aliasing_descriptor(defau
 
 
 def test_snakefile_imports_and_config_check_do_not_import_heavy_modules():
-    """A Snakemake start imports common.smk's modules and checks the config of every family: torch (~2 s to
+    """A Snakemake start imports the rule files' modules and checks the config of every family: torch (~2 s to
     import), scipy.spatial (~0.4 s), Open3D, GTSAM and matplotlib must not be among the modules that pulls in, so
     the modules that need them import them where they are used."""
-    common = (ROOT / "workflow" / "rules" / "common.smk").read_text()
-    imports = [line for line in common.splitlines() if re.match(r"(from|import) qcsa\b", line)]
-    assert len(imports) >= 5  # the parse below must see the Snakefile's real import lines
+    statement = re.compile(r"^(?:from|import) qcsa\b(?:[^\n(]*\([^)]*\)|[^\n]*)", re.M)
+    imports = [match.group(0) for path in sorted((ROOT / "workflow" / "rules").glob("*.smk"))
+               for match in statement.finditer(path.read_text())]  # fmt: skip
+    assert len(imports) >= 10  # the parse below must see the rule files' real import statements
+    assert any("(" in line for line in imports)  # including the parenthesised multi-line ones
     program = "\n".join(
         [
             "import sys, yaml",

@@ -5,7 +5,7 @@ and the per-pass lateral offsets of the stated sigma; the former default (world_
 import pytest
 import yaml
 
-from qcsa.report.claims_worlds import merge_overlay
+from qcsa.pipeline.worlds import merge_overlay
 from qcsa.sim.statistics import route_statistics
 from tests.conftest import ROOT
 

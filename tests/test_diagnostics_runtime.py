@@ -282,3 +282,33 @@ def test_machine_description_reads_the_cpu_model(tmp_path):
     cpuinfo.write_text("processor\t: 0\nmodel name\t: AMD Ryzen 7 5800X 8-Core Processor\nprocessor\t: 1\n")
     assert machine_description(cpuinfo).startswith("AMD Ryzen 7 5800X 8-Core Processor, ")
     assert machine_description(tmp_path / "absent").startswith("unknown CPU, ")
+
+
+def test_a_sampled_gate_timing_times_a_fixed_uniform_subset_and_selects_its_gated_pairs():
+    score_file, fold, gate, odometry = synthetic_sequence()
+    top1 = top1_proposals(score_file)
+    proposals = [top1, loosest_proposals(score_file, fold)]
+    full = time_gate_requests(ListScans(N), proposals, SEQ, GATE)
+    size = len(full) // 2
+    sampled = time_gate_requests(ListScans(N), proposals, SEQ, GATE, sample_pairs=size)
+    again = time_gate_requests(ListScans(N), proposals, SEQ, GATE, sample_pairs=size)
+    assert len(sampled) == size and sampled[["q", "t"]].equals(again[["q", "t"]])  # seeded: the same pairs
+    full_pairs = set(map(tuple, full[["q", "t"]].values))
+    assert set(map(tuple, sampled[["q", "t"]].values)) <= full_pairs
+    assert sampled[["q", "t"]].equals(sampled.sort_values(["q", "t"])[["q", "t"]])
+    admission = time_qcsa_admission(score_file, fold, gate, odometry, SETTINGS, repeats=1)
+    n = admission.n_queries
+    factor_sets = {TOP1: factor_set(len(top1), n), QCSA: factor_set(int(admission.evaluated.sum()), n)}
+    timing = time_family(score_file, fold, gate, sampled, odometry, top1, factor_sets, SETTINGS, repeats=1,
+                         sample_pairs=size)  # fmt: skip
+    gated = set(map(tuple, pd.concat([top1[["q", "t"]], admission.evaluated_pairs[["q", "t"]]]).values))
+    expected = gated & set(map(tuple, sampled[["q", "t"]].values))
+    assert set(map(tuple, timing.registrations[["q", "t"]].values)) == expected and expected
+    # Read as a complete timing, the sample lacks gated pairs: refused.
+    with pytest.raises(ValueError, match="timed from other proposals"):
+        time_family(score_file, fold, gate, sampled, odometry, top1, factor_sets, SETTINGS, repeats=1)
+    # A sample without any gated pair is refused too.
+    ungated = sampled[~sampled[["q", "t"]].apply(tuple, axis=1).isin(gated)]
+    with pytest.raises(ValueError, match="no gated pair in the timed sample"):
+        time_family(score_file, fold, gate, ungated.reset_index(drop=True), odometry, top1, factor_sets, SETTINGS,
+                    repeats=1, sample_pairs=len(ungated))  # fmt: skip

@@ -16,6 +16,7 @@ from qcsa.report.claims import (
     claims_caption,
     claims_latex,
     grouped_by_table,
+    map_closures_findings,
     robust_backend_findings,
     write_claims,
 )
@@ -128,7 +129,62 @@ def test_every_claim_holds_on_the_paper_numbers_and_reproduces_its_paper_text():
 
 
 def test_every_paper_table_has_claims_and_a_source():
-    assert {c.table for c in CLAIMS + FINDINGS + robust_backend_findings()} == set(TABLE_SOURCES)
+    claims = CLAIMS + FINDINGS + robust_backend_findings() + map_closures_findings()
+    assert {c.table for c in claims} == set(TABLE_SOURCES)
+
+
+def map_closures_tables() -> dict[str, pd.DataFrame]:
+    """Hand-made MapClosures table and robust rows: QCSA over 7 families, MapClosures one run (5 sequences)."""
+    table = pd.DataFrame(
+        [
+            ("qcsa", 7, 0.950, 0.632, 14, 2.0),
+            ("top1", 7, 0.863, 0.587, 0, 0.0),
+            ("map_closures", 1, 0.400, 1.800, 6, 6.0),
+            ("map_closures_gicp", 1, 1.000, 0.900, 0, 0.0),
+            ("odometry", NAN, NAN, 2.092, NAN, NAN),
+        ],
+        columns=["policy", "families", "P", "ate_max", "harmful", "harmful_per_family"],
+    ).assign(descriptor="Aggregate")
+    robust = pd.DataFrame(
+        # policy, backend, graphs, kept, true_kept, harmful_factors, harmful_rejected, ate_max
+        [
+            ("qcsa", "gaussian", 35, 764, 726, 14, 0, 0.632),
+            ("qcsa", "gnc_tls", 35, 760, 726, 14, 10, 0.600),
+            ("map_closures", "gaussian", 5, 10, 4, 6, 0, 1.800),
+            ("map_closures", "gnc_tls", 5, 6, 4, 6, 4, 1.100),
+        ],
+        columns=["policy", "backend", "graphs", "kept", "true_kept", "harmful_factors", "harmful_rejected", "ate_max"],
+    )
+    return {"map_closures": table, "robust_backends": robust}
+
+
+def test_findings_against_map_closures_with_and_without_a_robust_back_end():
+    tables = map_closures_tables()
+    rows = claim_rows(tables, map_closures_findings())
+    assert rows["table"].tolist() == ["MapClosures"] * 4 + ["robust"] * 4
+    assert (rows["paper"] == "not reported").all()
+    assert rows["holds"].tolist() == ["yes"] * 3 + ["yes"] + ["yes"] * 4, rows
+    assert rows["ours"].tolist() == [
+        "0.632 vs 1.800 m", "0.632 vs 0.900 m", "0.950 vs 0.400", "2.0 vs 6.0",
+        "0.600 vs 1.100 m", "0.632 vs 1.100 m",
+        f"{726 / 760:.3f} vs {4 / 6:.3f}",  # true kept / kept under GNC-TLS
+        f"{4 / 35:.2f} vs {2 / 5:.2f}",  # harmful kept per graph: (14 - 10) / 35 vs (6 - 4) / 5
+    ]  # fmt: skip
+    # Flip each: MapClosures better than QCSA.
+    set_value(tables, "map_closures", {"policy": "map_closures"}, "ate_max", 0.5)
+    set_value(tables, "map_closures", {"policy": "map_closures_gicp"}, "ate_max", 0.6)
+    set_value(tables, "map_closures", {"policy": "map_closures"}, "P", 0.99)
+    set_value(tables, "map_closures", {"policy": "map_closures"}, "harmful_per_family", 1.0)
+    set_value(tables, "robust_backends", {"policy": "map_closures", "backend": "gnc_tls"}, "ate_max", 0.55)
+    set_value(tables, "robust_backends", {"policy": "map_closures", "backend": "gnc_tls"}, "true_kept", 6)
+    set_value(tables, "robust_backends", {"policy": "map_closures", "backend": "gnc_tls"}, "harmful_rejected", 6)
+    assert claim_rows(tables, map_closures_findings())["holds"].tolist() == ["no"] * 8
+    # Without MapClosures' rows (a config without them in robust_backends.policies) or its table: n.a.
+    tables["robust_backends"] = tables["robust_backends"][tables["robust_backends"]["policy"] == "qcsa"]
+    del tables["map_closures"]
+    rows = claim_rows(tables, map_closures_findings())
+    assert rows["holds"].tolist() == ["n.a."] * 8
+    assert rows["ours"][0] == NOT_BUILT and rows["ours"][4].startswith("no row with policy = map_closures")
 
 
 def validity_frame(pooled: list[tuple[float, float, float, float]], folds: list[tuple[float, float, float]]):

@@ -3,15 +3,13 @@ import pytest
 import yaml
 
 from qcsa.config import ConfigError
+from qcsa.pipeline.worlds import merge_overlay, pipeline_hash, world_run_config
 from qcsa.report.claims_worlds import (
     CLAIMS_WORLDS_COLUMNS,
     claims_worlds_caption,
     claims_worlds_latex,
     holds_counts,
-    merge_overlay,
-    pipeline_hash,
     world_blocks,
-    world_run_config,
     write_claims_worlds,
 )
 from tests.conftest import ROOT

@@ -3,9 +3,9 @@
 import pandas as pd
 import pytest
 
+from qcsa.descriptors.registry import BUILTINS
+from qcsa.policies import CATALOGUE
 from qcsa.report.funnel import funnel_caption
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
-from qcsa.report.same_budget import METHOD_LABELS
 from qcsa.report.tables import Column, escape_latex, latex_table
 
 AWKWARD = "a_b$c{d}~^"
@@ -100,8 +100,8 @@ def test_default_names_escape_as_before(default_config):
         *default_config["sequences"],
         *default_config["training_sequences"],
         *default_config["descriptors"],
-        *DESCRIPTOR_LABELS.values(),
-        *METHOD_LABELS.values(),
+        *(family.label for family in BUILTINS.values()),
+        *(entry.label_in(view) for entry in CATALOGUE.values() for view in ("", *entry.labels)),
     ]
     for name in names:
         assert escape_latex(name) == name.replace("_", r"\_")

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from qcsa.config import BridgeWorldConfig, LidarConfig, TransferConfig
-from qcsa.report.claims_worlds import world_run_config
+from qcsa.pipeline.worlds import world_run_config
 from qcsa.sim.bridge import (
     CATEGORIES,
     CrossSection,

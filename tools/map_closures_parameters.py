@@ -7,6 +7,12 @@ thresholds of the reference relative pose of its anchors (diagnostics.harmful_er
 *harmful*. Only the configured ``training_sequences`` are read, never the evaluation sequences (issue 34: the values
 are chosen on the training routes).
 
+The rule (config/config.yaml states it beside the values): the setting with the most correct minus harmful
+closures summed over the training routes; ties to the most correct closures, then to the package's defaults (the
+inlier threshold nearest 5, the resolution nearest 0.5 m) and then to the map length nearest 15 m (the package has
+no map length; 15 m is issue 34's trial). :func:`ranked` orders the summary by it, the first row is the choice.
+MapClosures runs with the fixed std::random_device (qcsa.admission.map_closures), so the sweep is repeatable.
+
     .venv/bin/python tools/map_closures_parameters.py [--results results/library_sim] [--lengths 10 15 20]
         [--resolutions 0.2 0.3 0.5] [--thresholds 5 8 10 15 20] [--csv out.csv] [--configfile overlay.yaml ...]
 
@@ -103,13 +109,31 @@ def summary(candidates: pd.DataFrame, maps: pd.Series, thresholds: list[int]) ->
     return pd.DataFrame(rows)
 
 
+#: The package's defaults (map_closures.config.MapClosuresConfig) and issue 34's trial map length, the tie-breaks.
+DEFAULT_THRESHOLD, DEFAULT_RESOLUTION_M, TRIAL_LENGTH_M = 5, 0.5, 15.0
+
+
+def ranked(summary_rows: pd.DataFrame) -> pd.DataFrame:
+    """The summary ordered by the rule of the module docstring (the first row is the choice), with its ``net``."""
+    table = summary_rows.assign(net=summary_rows["correct"] - summary_rows["harmful"])
+    keys = pd.DataFrame({
+        "net": -table["net"],
+        "correct": -table["correct"],
+        "threshold": (table["inlier_threshold"] - DEFAULT_THRESHOLD).abs(),
+        "resolution": (table["density_map_resolution_m"] - DEFAULT_RESOLUTION_M).abs(),
+        "length": (table["local_map_length_m"] - TRIAL_LENGTH_M).abs(),
+    })  # fmt: skip
+    order = np.lexsort([keys[column].to_numpy() for column in reversed(keys.columns)])
+    return table.iloc[order].reset_index(drop=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--configfile", nargs="*", default=[], help="config overlays, as for snakemake")
     parser.add_argument("--results", help="results/<dataset> (default: the config's dataset)")
-    parser.add_argument("--lengths", type=float, nargs="+", default=[10.0, 15.0, 20.0])
-    parser.add_argument("--resolutions", type=float, nargs="+", default=[0.2, 0.3, 0.5])
-    parser.add_argument("--thresholds", type=int, nargs="+", default=[5, 8, 10, 15, 20])
+    parser.add_argument("--lengths", type=float, nargs="+", default=[5.0, 10.0, 15.0, 20.0, 30.0])
+    parser.add_argument("--resolutions", type=float, nargs="+", default=[0.1, 0.15, 0.2, 0.3, 0.5])
+    parser.add_argument("--thresholds", type=int, nargs="+", default=[3, 5, 8, 10, 15, 20])
     parser.add_argument("--csv", help="write every closure candidate to this CSV")
     args = parser.parse_args()
     config = merged_config(args.configfile)
@@ -130,7 +154,13 @@ def main() -> None:
         candidates.to_csv(args.csv, index=False)
     map_counts = pd.Series(maps).groupby(level=[0, 1]).sum()
     with pd.option_context("display.width", 160, "display.max_rows", 500):
-        print(summary(candidates, map_counts, args.thresholds).to_string(index=False, float_format="%.3f"))
+        table = ranked(summary(candidates, map_counts, args.thresholds))
+        print(table.to_string(index=False, float_format="%.3f"))
+    best = table.iloc[0]
+    routes = len(config["training_sequences"])
+    print(f"chosen: local_map_length_m {best['local_map_length_m']:g}, density_map_resolution_m "
+          f"{best['density_map_resolution_m']:g}, inlier_threshold {int(best['inlier_threshold'])} "
+          f"({int(best['correct'])} correct, {int(best['harmful'])} harmful closures over {routes} training routes)")
 
 
 if __name__ == "__main__":

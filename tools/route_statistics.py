@@ -15,20 +15,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import yaml
-
-from qcsa.report.claims_worlds import merge_overlay
+from qcsa.pipeline.worlds import merged_config
 from qcsa.sim.statistics import route_statistics
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def merged_config(overlays: list[Path]) -> dict:
-    """config/config.yaml with each overlay merged on top, as Snakemake merges --configfile overlays."""
-    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
-    for overlay in overlays:
-        config = merge_overlay(config, yaml.safe_load(overlay.read_text()))
-    return config
 
 
 def seed_range(text: str) -> list[int]:
@@ -46,7 +36,7 @@ def main() -> None:
     parser.add_argument("--length", type=float, required=True, help="route length, metres")
     parser.add_argument("--seeds", type=seed_range, required=True, help="e.g. 101-130")
     args = parser.parse_args()
-    config = merged_config(args.configfile)
+    config = merged_config(ROOT, args.configfile)
     print("seed keyframes query_groups loop_pairs positive_pairs positive_per_query odometry_ate_m lateral_sigma_m")
     for seed in args.seeds:
         stats = route_statistics(config, seed, args.length)

@@ -45,3 +45,18 @@ echo '*' > "$mc_venv/.gitignore"
 "$mc_venv/bin/python" -m pip install --quiet --upgrade pip
 "$mc_venv/bin/python" -m pip install --quiet -r "$root/envs/map_closures.txt"
 "$mc_venv/bin/python" -m pip check
+# MapClosures' RANSAC seeds every trial from std::random_device: its worker runs with a fixed one preloaded
+# (envs/map_closures_random_device.c; qcsa.admission.map_closures, "Determinism"), compiled here into the venv.
+cc=${CC:-}
+if [ -z "$cc" ]; then
+  for candidate in gcc cc clang; do
+    if command -v "$candidate" >/dev/null 2>&1; then cc=$candidate; break; fi
+  done
+fi
+if [ -z "$cc" ]; then
+  echo "error: no C compiler found (gcc, cc or clang; or set CC=...): the MapClosures venv needs" \
+    "envs/map_closures_random_device.c compiled to $mc_venv/lib/qcsa_random_device.so, without which its closures" \
+    "change between runs (Debian/Ubuntu: apt-get install gcc)" >&2
+  exit 1
+fi
+"$cc" -O2 -shared -fPIC -o "$mc_venv/lib/qcsa_random_device.so" "$root/envs/map_closures_random_device.c"

@@ -16,12 +16,11 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 from qcsa.descriptors.registry import build_descriptor
 from qcsa.io.sequence import load_sequence, planar_poses
-from qcsa.report.claims_worlds import merge_overlay
+from qcsa.pipeline.worlds import merged_config
 from qcsa.scores.compute import score_matrix
 from qcsa.scores.retrieval import retrieval_quality, top_m
 
@@ -60,9 +59,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--configfile", type=Path, action="append", default=[], help="overlay(s) the run used")
     args = parser.parse_args()
-    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
-    for overlay in args.configfile:
-        config = merge_overlay(config, yaml.safe_load(overlay.read_text()))
+    config = merged_config(ROOT, args.configfile)
     print("family revisit_queries recall_at_1 wrong_far_top1 (untrained, seed 0)")
     for family in args.families:
         queries, recall, wrong = untrained_recall(args.results, config, family, args.threads)

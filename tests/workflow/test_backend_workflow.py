@@ -62,7 +62,7 @@ rule top2_proposals:
         write_proposals(pd.concat(tables, ignore_index=True).assign(role="top2"), output[0])
 
 
-PROPOSAL_POLICIES.append("top2")
+PLAN.proposal_policies.append("top2")
 '''
 
 

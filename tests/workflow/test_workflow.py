@@ -96,11 +96,28 @@ def test_table_vi_and_the_robust_back_ends_are_written(finished_run):
     assert retrieval["recall_at_1"].between(0, 1).all() and (retrieval["recall_at_1"] <= retrieval["recall_at_m"]).all()
     robust = pd.read_csv(tables / "robust_backends.csv")
     studied = robust[robust["policy"] != "odometry"]
-    assert set(studied["policy"]) == {"qcsa", "top1", "seqslam"}
+    assert set(studied["policy"]) == {"qcsa", "top1", "seqslam", "map_closures", "map_closures_gicp"}
     assert {"gaussian", "gnc_tls", "pcm"} <= set(studied["backend"])
     assert (studied["kept"] <= studied["factors"]).all()
     claims = pd.read_csv(tables / "claims.csv")
     assert not claims.loc[claims["table"] == "VI", "ours"].str.contains("table not built").any()
+
+
+def test_the_map_closures_table_has_its_rows(finished_run):
+    tables = finished_run / "results" / "library_test" / "tables"
+    rows = pd.read_csv(tables / "map_closures.csv").set_index("policy")
+    assert list(rows.index) == ["qcsa", "top1", "map_closures", "map_closures_gicp", "odometry"]
+    assert rows.loc[["qcsa", "top1"], "families"].tolist() == [2, 2]  # config/test.yaml's two families
+    assert rows.loc[["map_closures", "map_closures_gicp"], "families"].tolist() == [1, 1]
+    # The gate only removes MapClosures' closures; every row's graph has a worst-sequence ATE.
+    assert rows.loc["map_closures_gicp", "edges"] <= rows.loc["map_closures", "edges"]
+    assert rows.loc["map_closures_gicp", "gate_evaluations"] == rows.loc["map_closures", "edges"]
+    assert rows.loc["map_closures", "gate_evaluations"] == 0 and rows["ate_max"].notna().all()
+    tex = (finished_run / "results" / "library_test" / "paper_tables" / "map_closures.tex").read_text()
+    assert all(f"\n{name} & " in tex for name in ("QCSA", "Top1+G-ICP", "MapClosures", "MapClosures+G-ICP"))
+    claims = pd.read_csv(tables / "claims.csv")
+    assert (claims["table"] == "MapClosures").sum() == 4
+    assert "MapClosures (its own front end" in (tables.parent / "paper_tables" / "runtime.tex").read_text()
 
 
 def test_retimed_runtime_leaves_every_other_tracked_table_byte_identical(finished_run, tmp_path):

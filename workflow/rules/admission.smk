@@ -38,7 +38,7 @@ rule top1_factors:
     log:
         f"{LOGS}/top1_factors/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
-        policy="|".join(TOP1_FACTOR_POLICIES),
+        policy="|".join(PLAN.top1_factor_policies),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -47,7 +47,7 @@ rule top1_factors:
         runtime=10,
     params:
         sequences=SEQUENCES,
-        gate_on=lambda wc: TOP1_FACTOR_POLICIES[wc.policy],
+        gate_on=lambda wc: PLAN.top1_factor_policies[wc.policy],
         gate=GATE_SETTINGS,
         code=code("top1_factors.py"),
     script:
@@ -61,7 +61,7 @@ rule qcsa_proposals:
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
         folds=lambda wc: expand(
             f"{RESULTS}/calibration/{wc.descriptor}/{{horizon}}/fold-{{seq}}.npz",
-            horizon=proposal_horizon(wc.policy),
+            horizon=PLAN.proposal_horizon(wc.policy),
             seq=SEQUENCES,
         ),
     output:
@@ -69,7 +69,7 @@ rule qcsa_proposals:
     log:
         f"{LOGS}/qcsa_proposals/{{policy}}/{{descriptor}}.log",
     wildcard_constraints:
-        policy="|".join(QCSA_PROPOSALS.values()),
+        policy="|".join(PLAN.qcsa_proposals.values()),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -78,8 +78,10 @@ rule qcsa_proposals:
         runtime=10,
     params:
         sequences=SEQUENCES,
-        qcsa=lambda wc: qcsa_settings("directions", "representatives", horizon=HORIZONS[proposal_horizon(wc.policy)]),
-        loosest_delta=LOOSEST_DELTA,
+        qcsa=lambda wc: qcsa_settings(
+            "directions", "representatives", horizon=HORIZONS[PLAN.proposal_horizon(wc.policy)]
+        ),
+        loosest_delta=PLAN.loosest_delta,
         code=code("qcsa_proposals.py"),
     script:
         "../scripts/qcsa_proposals.py"
@@ -90,11 +92,11 @@ rule qcsa_factors:
     input:
         # Descriptor outermost (params.descriptors), then sequence (params.sequences), in every list.
         proposals=lambda wc: expand(
-            f"{RESULTS}/proposals/{QCSA_POLICIES[wc.policy]['proposals']}/{{descriptor}}.parquet",
+            f"{RESULTS}/proposals/{PLAN.qcsa_policies[wc.policy].proposals}/{{descriptor}}.parquet",
             descriptor=DESCRIPTORS,
         ),
         folds=lambda wc: expand(
-            f"{RESULTS}/calibration/{{descriptor}}/{QCSA_POLICIES[wc.policy]['horizon']}/fold-{{seq}}.npz",
+            f"{RESULTS}/calibration/{{descriptor}}/{PLAN.qcsa_policies[wc.policy].horizon}/fold-{{seq}}.npz",
             descriptor=DESCRIPTORS,
             seq=SEQUENCES,
         ),
@@ -107,7 +109,7 @@ rule qcsa_factors:
     log:
         f"{LOGS}/qcsa_factors/{{policy}}.log",
     wildcard_constraints:
-        policy="|".join(QCSA_POLICIES),
+        policy="|".join(PLAN.qcsa_policies),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -117,12 +119,12 @@ rule qcsa_factors:
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        variant=lambda wc: QCSA_POLICIES[wc.policy],
+        variant=lambda wc: PLAN.qcsa_policies[wc.policy].as_params(),
         qcsa=lambda wc: qcsa_settings(
             "directions",
             "representatives",
             "suppression_frames",
-            horizon=HORIZONS[QCSA_POLICIES[wc.policy]["horizon"]],
+            horizon=HORIZONS[PLAN.qcsa_policies[wc.policy].horizon],
         ),
         gate=GATE_SETTINGS,
         labels=config["labels"],
@@ -149,28 +151,39 @@ rule seqslam_proposals:
         "../scripts/seqslam_proposals.py"
 
 
+def one_family_score_files_mem_mb(wildcards, input):
+    """mem_mb of a job that holds one family's within-sequence score files at a time (the first family's)."""
+    return resources.score_files_mem_mb(
+        SCORE_LAYOUT, [resources.keyframe_count(p) for p in input.scores[: len(SEQUENCES)]]
+    )
+
+
 rule seqslam_factors:
-    """SeqSLAM loop factors: gate-passing matches ranked by SeqSLAM score, cut to QCSA's factor budget."""
+    """SeqSLAM loop factors of every descriptor: gate-passing matches ranked by SeqSLAM score, cut to QCSA's budget.
+
+    One job for every descriptor, one after the other: a cut takes a second, a job's start-up as long.
+    """
     input:
-        proposals=f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet",
-        # Sequence order is params.sequences for every list below.
-        gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", seq=SEQUENCES, allow_missing=True),
-        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", seq=SEQUENCES, allow_missing=True),
+        # Descriptor outermost (params.descriptors), then sequence (params.sequences), in every list.
+        proposals=expand(f"{RESULTS}/proposals/seqslam/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", descriptor=DESCRIPTORS, seq=SEQUENCES),
+        scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
-        qcsa=qcsa_budget_factors,
+        qcsa=expand(f"{RESULTS}/factors/qcsa/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
     output:
-        f"{RESULTS}/factors/seqslam/{{descriptor}}.parquet",
+        expand(f"{RESULTS}/factors/seqslam/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
     log:
-        f"{LOGS}/seqslam_factors/{{descriptor}}.log",
+        f"{LOGS}/seqslam_factors.log",
     conda:
         "../envs/qcsa.yaml"
     threads: 1
     resources:
-        mem_mb=score_files_mem_mb,
+        mem_mb=one_family_score_files_mem_mb,
         runtime=10,
     params:
         sequences=SEQUENCES,
+        descriptors=DESCRIPTORS,
         gate=GATE_SETTINGS,
         code=code("seqslam_factors.py"),
     script:
@@ -190,7 +203,7 @@ rule sparse_top1_factors:
         # Policy outermost (params.policies), then descriptor.
         expand(
             f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
-            policy=SPARSE_TOP1_POLICIES,
+            policy=PLAN.sparse_top1_policies,
             descriptor=DESCRIPTORS,
         ),
     log:
@@ -200,7 +213,7 @@ rule sparse_top1_factors:
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        policies=SPARSE_TOP1_POLICIES,
+        policies=PLAN.sparse_top1_policies,
         code=code("sparse_top1_factors.py"),
     script:
         "../scripts/sparse_top1_factors.py"
@@ -222,7 +235,7 @@ rule llr_stage:
     log:
         f"{LOGS}/llr_stage/{{stage}}.log",
     wildcard_constraints:
-        stage="|".join(LLR_STAGES),
+        stage="|".join(PLAN.llr_stages),
     conda:
         "../envs/qcsa.yaml"
     threads: 1

@@ -2,10 +2,6 @@
 # of held-out hard-negative queries trigger?) and the admission funnel of QCSA, Top1+G-ICP and SeqSLAM.
 # Needs common.smk (MAIN_HORIZON, qcsa_settings) and admission.smk (the factor and proposal files).
 
-# Funnel policies in row order (qcsa.diagnostics.funnel.FUNNEL_POLICIES); Top1 and SeqSLAM read their proposals.
-FUNNEL_POLICIES = ["qcsa", "top1", "seqslam"]
-FUNNEL_PROPOSAL_POLICIES = ["top1", "seqslam"]
-
 
 rule calibration_validity:
     """Held-out trigger rates of clear hard-negative and reference-positive queries per fold, family and delta."""
@@ -67,11 +63,11 @@ rule admission_funnel:
         gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", descriptor=DESCRIPTORS, seq=SEQUENCES),
         # Policy outermost (params.policies, params.proposal_policies), then descriptor.
         factors=expand(
-            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", policy=FUNNEL_POLICIES, descriptor=DESCRIPTORS
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", policy=PLAN.funnel_policies, descriptor=DESCRIPTORS
         ),
         proposals=expand(
             f"{RESULTS}/proposals/{{policy}}/{{descriptor}}.parquet",
-            policy=FUNNEL_PROPOSAL_POLICIES,
+            policy=PLAN.funnel_proposal_policies,
             descriptor=DESCRIPTORS,
         ),
         # Sequence order.
@@ -105,8 +101,8 @@ rule admission_funnel:
         dataset=DATASET,
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        policies=FUNNEL_POLICIES,
-        proposal_policies=FUNNEL_PROPOSAL_POLICIES,
+        policies=PLAN.funnel_policies,
+        proposal_policies=PLAN.funnel_proposal_policies,
         qcsa=qcsa_settings("delta", "directions", "horizon", "representatives", "suppression_frames"),
         gate=GATE_SETTINGS,
         labels=config_keys(

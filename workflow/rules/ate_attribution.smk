@@ -1,9 +1,6 @@
 # Where the worst ATE comes from (issue 13, Sec. 5): each run's graph rebuilt without its worst-measured factors,
 # without its harmful factors and optimised to convergence, and the summary table.
-# Needs pgo.smk (LIB_SPARSE_POLICIES, odometry_pgo) and same_budget.smk (SAME_BUDGET_POLICIES).
-
-# The policies of Tables I and IV, in that order.
-ATE_ATTRIBUTION_POLICIES = list(dict.fromkeys([*LIB_SPARSE_POLICIES, *SAME_BUDGET_POLICIES]))
+# Needs pgo.smk (odometry_pgo); its policies are PLAN.ate_attribution_policies (those of Tables I and IV).
 
 
 rule ate_attribution:
@@ -25,7 +22,7 @@ rule ate_attribution:
     benchmark:
         f"{BENCHMARKS}/ate_attribution/{{policy}}.tsv"
     wildcard_constraints:
-        policy="|".join(ATE_ATTRIBUTION_POLICIES),
+        policy="|".join(PLAN.ate_attribution_policies),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -49,7 +46,7 @@ rule ate_attribution_table:
         # Policy outermost, then descriptor (params.policies, params.descriptors).
         runs=expand(
             f"{RESULTS}/diagnostics/ate_attribution/{{policy}}/{{descriptor}}.csv",
-            policy=ATE_ATTRIBUTION_POLICIES,
+            policy=PLAN.ate_attribution_policies,
             descriptor=DESCRIPTORS,
         ),
         odometry=f"{RESULTS}/metrics/odometry.json",
@@ -68,7 +65,7 @@ rule ate_attribution_table:
         "../envs/qcsa.yaml"
     params:
         dataset=config["dataset"],
-        policies=ATE_ATTRIBUTION_POLICIES,
+        policies=PLAN.ate_attribution_policies,
         descriptors=DESCRIPTORS,
         pgo=config["pgo"],
         diagnostics=config["diagnostics"],

@@ -13,6 +13,7 @@ CLAIM_TABLES = {
     "calibration_validity": rules.calibration_validity.output.csv,
     "runtime": rules.runtime_table.output.csv,
     "robust_backends": rules.robust_backends_table.output.csv,
+    "map_closures": rules.map_closures_table.output.csv,
     **({"helipr_fixed": rules.helipr_fixed_table.output.csv} if TRANSFER_STUDY else {}),
 }
 

@@ -4,8 +4,6 @@
 # is_learned, descriptor_code, descriptor_threads and descriptor_weights are in common.smk.
 
 SEQUENCE_NAMES = "|".join(SEQUENCES + TRAINING_SEQUENCES)
-EXTRACT_CODE = code("extract_descriptors.py")
-SCORE_CODE = code("score_matrix.py")
 
 
 rule train_descriptor:
@@ -94,7 +92,7 @@ rule score_matrix:
         entry=lambda wc: config["descriptors"][wc.descriptor],
         retrieval=config["retrieval"],
         scores=config["scores"],
-        paths=score_paths(),
+        paths={"directions": config["qcsa"]["directions"], "h_max": SCORE_LAYOUT.h_max},
         seqslam=config["seqslam"],
         code=lambda wc: descriptor_code(SCORE_CODE, wc.descriptor),
     script:

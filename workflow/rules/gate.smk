@@ -4,7 +4,17 @@
 # registration settings and the scans, so adding a policy registers only pairs never registered.
 # gate.cache_dir (config) is results/<dataset>/gate_cache by default and null for no cache; on a cluster it must
 # be on a filesystem every node shares (docs/cluster.md). --delete-all-output leaves it: it is not an output.
-# Needs common.smk (PROPOSAL_POLICIES, gate_proposals, gate_cache_dir, GATE_SETTINGS).
+# Needs common.smk (PLAN.proposal_policies, gate_cache_folder, GATE_SETTINGS).
+
+
+def gate_proposals(wildcards):
+    """Proposal tables of every policy for the job's descriptor (PLAN.proposal_policies)."""
+    return expand(f"{RESULTS}/proposals/{{policy}}/{wildcards.descriptor}.parquet", policy=PLAN.proposal_policies)
+
+
+def gate_cache_dir(wildcards):
+    """The gate job's cache folder, gate.cache_dir/<descriptor>/<seq> (None without a cache)."""
+    return gate_cache_folder(wildcards.descriptor, wildcards.seq)
 
 
 rule gate:

@@ -1,6 +1,6 @@
 # Beyond the paper: the factors of the studied policies under robust back ends (qcsa.pgo.robust_backends), and the
 # robust_backends table and figure. Needs pgo.smk (odometry_pgo) and the factor files of admission.smk; the
-# policy and back-end lists are ROBUST_POLICIES / ROBUST_BACKENDS of common.smk.
+# policy and back-end lists are PLAN.robust_policies / PLAN.robust_backends of common.smk.
 
 
 rule robust_backend:
@@ -16,13 +16,15 @@ rule robust_backend:
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
     output:
         # Back-end order is params.backends.
-        expand(f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv", backend=ROBUST_BACKENDS, allow_missing=True),
+        expand(
+            f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv", backend=PLAN.robust_backends, allow_missing=True
+        ),
     log:
         f"{LOGS}/robust_backend/{{policy}}.log",
     benchmark:
         f"{BENCHMARKS}/robust_backend/{{policy}}.tsv"
     wildcard_constraints:
-        policy="|".join(ROBUST_POLICIES),
+        policy="|".join(PLAN.robust_family_policies),
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -32,9 +34,9 @@ rule robust_backend:
     params:
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        backends=ROBUST_BACKENDS,
+        backends=PLAN.robust_backends,
         pgo=config["pgo"],
-        robust_backends=ROBUST_BACKEND_SETTINGS,
+        robust_backends=PLAN.robust_backend_settings,
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
         code=code("robust_backend.py"),
     script:
@@ -46,7 +48,9 @@ rule robust_backends_table:
     input:
         # Policy outermost, then back end (params.policies, params.backends).
         runs=expand(
-            f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv", policy=ROBUST_POLICIES, backend=ROBUST_BACKENDS
+            f"{RESULTS}/robust_backends/{{policy}}/{{backend}}.csv",
+            policy=PLAN.robust_policies,
+            backend=PLAN.robust_backends,
         ),
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
@@ -71,8 +75,9 @@ rule robust_backends_table:
         "../envs/qcsa.yaml"
     params:
         dataset=DATASET,
-        policies=ROBUST_POLICIES,
-        backends=ROBUST_BACKENDS,
+        policies=PLAN.robust_policies,
+        map_closures_policies=PLAN.robust_map_closures_policies,
+        backends=PLAN.robust_backends,
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
         robust_backends=config_keys("robust_backends", "huber_k", "cauchy_k", "dcs_phi", "inlier_probability"),

@@ -14,7 +14,7 @@ rule gate_timing:
         # Descriptor order is params.descriptors in both lists.
         top1_proposals=expand(f"{RESULTS}/proposals/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
         qcsa_proposals=expand(
-            f"{RESULTS}/proposals/{QCSA_PROPOSALS[MAIN_HORIZON]}/{{descriptor}}.parquet", descriptor=DESCRIPTORS
+            f"{RESULTS}/proposals/{PLAN.qcsa_proposals[MAIN_HORIZON]}/{{descriptor}}.parquet", descriptor=DESCRIPTORS
         ),
     output:
         f"{RESULTS}/diagnostics/runtime/gate_timing.parquet",
@@ -31,7 +31,7 @@ rule gate_timing:
     params:
         descriptors=DESCRIPTORS,
         sequences=SEQUENCES,
-        runtime=config_keys("runtime", "sequence"),
+        runtime=config_keys("runtime", "sequence", "gate_sample_pairs"),
         gate=GATE_SETTINGS,
         code=code("gate_timing.py"),
     script:
@@ -55,6 +55,8 @@ rule runtime_table:
         top1_proposals=expand(f"{RESULTS}/proposals/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
         top1_factors=expand(f"{RESULTS}/factors/top1/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
         qcsa_factors=expand(f"{RESULTS}/factors/qcsa/{{descriptor}}.parquet", descriptor=DESCRIPTORS),
+        # MapClosures' closures files (their timings, in params.sequences order).
+        map_closures=expand(rules.map_closures_closures.output[0], seq=SEQUENCES),
     output:
         tex=f"{PAPER_TABLES}/runtime.tex",
         csv=report(

@@ -70,7 +70,9 @@ rule lib_sparse_table:
     input:
         # Policy outermost, then descriptor: the script relies on this order.
         metrics=expand(
-            f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json", policy=LIB_SPARSE_POLICIES, descriptor=DESCRIPTORS
+            f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json",
+            policy=PLAN.lib_sparse_policies,
+            descriptor=DESCRIPTORS,
         ),
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
@@ -87,7 +89,7 @@ rule lib_sparse_table:
     conda:
         "../envs/qcsa.yaml"
     params:
-        policies=LIB_SPARSE_POLICIES,
+        policies=PLAN.lib_sparse_policies,
         descriptors=DESCRIPTORS,
         gate=GATE_SETTINGS,
         labels=config["labels"],
@@ -103,7 +105,7 @@ rule icp_dependence_table:
         # Policy outermost, then descriptor: the script relies on this order.
         metrics=expand(
             f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json",
-            policy=ICP_DEPENDENCE_POLICIES,
+            policy=PLAN.icp_dependence_policies,
             descriptor=DESCRIPTORS,
         ),
     output:
@@ -120,7 +122,7 @@ rule icp_dependence_table:
     conda:
         "../envs/qcsa.yaml"
     params:
-        policies=ICP_DEPENDENCE_POLICIES,
+        policies=PLAN.icp_dependence_policies,
         descriptors=DESCRIPTORS,
         gate=GATE_SETTINGS,
         labels=config["labels"],
@@ -133,8 +135,8 @@ rule icp_dependence_table:
 rule qcs_sensitivity_table:
     """Table III: QCSA aggregates around the operating point (delta, then horizon), and the delta plot."""
     input:
-        # Rows outermost (SENSITIVITY_ROWS order), then descriptor: the script relies on this order.
-        metrics=[f"{RESULTS}/metrics/{policy}/{d}.json" for policy in SENSITIVITY_POLICIES for d in DESCRIPTORS],
+        # Rows outermost (PLAN.sensitivity_rows order), then descriptor: the script relies on this order.
+        metrics=[f"{RESULTS}/metrics/{policy}/{d}.json" for policy in PLAN.sensitivity_policies for d in DESCRIPTORS],
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
         tex=f"{PAPER_TABLES}/qcs_sensitivity.tex",
@@ -157,7 +159,7 @@ rule qcs_sensitivity_table:
     conda:
         "../envs/qcsa.yaml"
     params:
-        rows=SENSITIVITY_ROWS,
+        rows=[tuple(row) for row in PLAN.sensitivity_rows],
         descriptors=DESCRIPTORS,
         code=code("qcs_sensitivity_table.py"),
     script:
@@ -169,7 +171,9 @@ rule same_budget:
     input:
         # Policy outermost, then descriptor: the script relies on this order.
         metrics=expand(
-            f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json", policy=SAME_BUDGET_POLICIES, descriptor=DESCRIPTORS
+            f"{RESULTS}/metrics/{{policy}}/{{descriptor}}.json",
+            policy=PLAN.same_budget_policies,
+            descriptor=DESCRIPTORS,
         ),
         odometry=f"{RESULTS}/metrics/odometry.json",
     output:
@@ -193,7 +197,7 @@ rule same_budget:
     conda:
         "../envs/qcsa.yaml"
     params:
-        policies=SAME_BUDGET_POLICIES,
+        policies=PLAN.same_budget_policies,
         descriptors=DESCRIPTORS,
         delta=config["qcsa"]["delta"],
         diagnostics=config_keys("diagnostics", "harmful_error_m", "harmful_error_deg"),
@@ -206,7 +210,9 @@ rule qcs_ablation_table:
     """Table V: the LLR stages (pair-level, before geometry) and QCSA, pooled over descriptors."""
     input:
         # Stage outermost, then descriptor: the script relies on this order.
-        stages=expand(f"{RESULTS}/llr_stages/{{stage}}/{{descriptor}}.json", stage=LLR_STAGES, descriptor=DESCRIPTORS),
+        stages=expand(
+            f"{RESULTS}/llr_stages/{{stage}}/{{descriptor}}.json", stage=PLAN.llr_stages, descriptor=DESCRIPTORS
+        ),
         qcsa=expand(f"{RESULTS}/metrics/qcsa/{{descriptor}}.json", descriptor=DESCRIPTORS),
     output:
         tex=f"{PAPER_TABLES}/qcs_ablation.tex",
@@ -222,7 +228,7 @@ rule qcs_ablation_table:
     conda:
         "../envs/qcsa.yaml"
     params:
-        stages=LLR_STAGES,
+        stages=PLAN.llr_stages,
         descriptors=DESCRIPTORS,
         llr_tests=config["llr_tests"],
         qcsa=qcsa_settings("delta"),

@@ -1,4 +1,4 @@
-# Fixed-transfer validation, evaluation (paper Sec. V-E, Table VI `helipr_fixed`; qcsa.transfer_evaluation): the
+# Fixed-transfer validation, evaluation (paper Sec. V-E, Table VI `helipr_fixed`; qcsa.transfer.evaluation): the
 # transfer sequences' descriptors (the library's extraction, parameters and weights), cross-sequence scores,
 # QCSA's gate requests, the gate, the five policies' counts and the table, with the library calibration fitted on
 # all evaluation sequences (calibration.smk's `calibration` job writes it beside the LOSO folds). Every threshold
@@ -12,8 +12,13 @@ TRANSFER_QCSA = qcsa_settings("delta", "horizon", "directions", "representatives
 # The gate's requests are made at the loosest configured delta (as the library's QCSA proposals, common.smk),
 # a superset of every delta up to it; transfer_outcome picks the main delta's triggers among them, so a delta
 # override within that range reruns no transfer proposal or gate job.
-TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": LOOSEST_DELTA}
+TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": PLAN.loosest_delta}
 TRANSFER_EVALUATION = config["transfer"]["evaluation"]
+
+
+def transfer_gate_cache_dir(wildcards):
+    """The transfer gate job's cache folder, gate.cache_dir/transfer/<descriptor>/<query>__<database>."""
+    return gate_cache_folder("transfer", wildcards.descriptor, f"{wildcards.query}__{wildcards.database}")
 
 
 rule transfer_descriptors:
@@ -126,30 +131,32 @@ rule transfer_gate:
 
 
 rule transfer_outcome:
-    """The five Table VI policies on every evaluation of one family: accepted, TP/FP and hard-negative counts.
+    """The five Table VI policies on every evaluation of every family: accepted, TP/FP and hard-negative counts.
 
-    One job per family, not per (family, evaluation): an evaluation takes a fraction of a second.
+    One job for all (family, evaluation): an evaluation takes a fraction of a second, a job's start-up seconds.
     """
     input:
-        # Evaluation order is params.pairs in every list.
+        # Descriptor outermost (params.descriptors), then evaluation (params.pairs), in every list but anchors.
         scores=expand(
-            f"{TRANSFER}/scores/{{descriptor}}/{{evaluation}}.npz", evaluation=TRANSFER_EVALUATIONS, allow_missing=True
+            f"{TRANSFER}/scores/{{descriptor}}/{{evaluation}}.npz",
+            descriptor=DESCRIPTORS,
+            evaluation=TRANSFER_EVALUATIONS,
         ),
         anchors=[transfer_anchors_file(query, database) for query, database in TRANSFER_PAIRS],
-        calibration=LIBRARY_CALIBRATION,
+        calibration=expand(LIBRARY_CALIBRATION, descriptor=DESCRIPTORS),
         gate=expand(
             f"{TRANSFER}/gate/{{descriptor}}/{{evaluation}}.parquet",
+            descriptor=DESCRIPTORS,
             evaluation=TRANSFER_EVALUATIONS,
-            allow_missing=True,
         ),
     output:
         expand(
             f"{TRANSFER}/outcomes/{{descriptor}}/{{evaluation}}.json",
+            descriptor=DESCRIPTORS,
             evaluation=TRANSFER_EVALUATIONS,
-            allow_missing=True,
         ),
     log:
-        f"{LOGS}/transfer_outcome/{{descriptor}}.log",
+        f"{LOGS}/transfer_outcome.log",
     conda:
         "../envs/qcsa.yaml"
     threads: 1
@@ -157,6 +164,7 @@ rule transfer_outcome:
         mem_mb=1000,
         runtime=10,
     params:
+        descriptors=DESCRIPTORS,
         pairs=TRANSFER_PAIRS,
         qcsa=TRANSFER_QCSA,
         retrieval=config_keys("retrieval", "top_m"),

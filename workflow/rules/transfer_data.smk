@@ -1,11 +1,22 @@
 # Fixed-transfer validation data (paper Sec. V-E, Table VI): the transfer sequences and the anchors of each
 # evaluation. Simulated from the bridge world of `transfer:` (qcsa.sim.bridge), or, with `transfer.source` set,
 # imported from recordings (e.g. the HeLiPR Bridge sequences, config/helipr.yaml) through the reader registry
-# (qcsa.io.registry); anchors: qcsa.transfer_anchors. Included only when `transfer:` is set (TRANSFER_STUDY,
-# common.smk); TRANSFER_SOURCE and TRANSFER_SEQUENCES are in common.smk.
+# (qcsa.io.registry); anchors: qcsa.transfer.anchors. Included only when `transfer:` is set (TRANSFER_STUDY,
+# common.smk); the sequences and evaluations are PLAN.transfer's (qcsa.pipeline.plan.TransferPlan).
 
 from qcsa.io.registry import source_manifest
 from qcsa.io.sources import parse_transfer_source
+
+TRANSFER_SOURCE = PLAN.transfer.source
+TRANSFER_SEQUENCES = PLAN.transfer.sequences
+# The evaluations [query, database] (transfer.pairs) and their "<query>__<database>" names.
+TRANSFER_PAIRS = PLAN.transfer.pairs
+TRANSFER_EVALUATIONS = PLAN.transfer.evaluations
+
+
+def transfer_anchors_file(query, database):
+    """Anchors and anchor-pair labels of the transfer evaluation of ``query`` against ``database``."""
+    return f"{TRANSFER}/anchors/{query}__{database}.npz"
 
 
 wildcard_constraints:
@@ -36,7 +47,7 @@ if TRANSFER_SOURCE is None:
             drive=config["transfer"]["drive"],
             route_spec=lambda wc: config["transfer"]["routes"][wc.tseq],
             trajectory_spacing_m=config["transfer"]["anchors"]["trajectory_spacing_m"],
-            min_keyframes=TRANSFER_MIN_KEYFRAMES,
+            min_keyframes=PLAN.transfer.min_keyframes,
             lidar=config["simulation"]["lidar"],
             odometry=config["simulation"]["odometry"],
             code=code("simulate_transfer_sequence.py"),
@@ -64,7 +75,7 @@ else:
         params:
             source=TRANSFER_SOURCE,
             trajectory_spacing_m=config["transfer"]["anchors"]["trajectory_spacing_m"],
-            min_keyframes=TRANSFER_MIN_KEYFRAMES,
+            min_keyframes=PLAN.transfer.min_keyframes,
             # Sizes and modification times of the raw files (qcsa.io.registry.source_manifest): editing or
             # replacing a scan or the reference pose file reruns the import and everything after it.
             raw_files=lambda wc: source_manifest(parse_transfer_source(TRANSFER_SOURCE), wc.tseq),

@@ -9,6 +9,7 @@ from qcsa.report.claims import (
     claim_rows,
     claims_caption,
     grouped_by_table,
+    map_closures_findings,
     robust_backend_findings,
     write_claims,
 )  # fmt: skip
@@ -21,7 +22,7 @@ qcsa = QcsaConfig.model_validate(params.qcsa)
 # Inputs are named after the tables (qcsa.report.claims.TABLE_SOURCES); tables not built are absent.
 tables = {name: pd.read_csv(path) for name, path in snakemake.input.items()}
 log.info("tables: %s", ", ".join(tables))
-rows = claim_rows(tables, grouped_by_table(CLAIMS + FINDINGS + robust_backend_findings()))
+rows = claim_rows(tables, grouped_by_table(CLAIMS + FINDINGS + robust_backend_findings() + map_closures_findings()))
 with pd.option_context("display.width", 250, "display.max_columns", None, "display.max_colwidth", 60):
     log.info("\n%s", rows.to_string(index=False))
 write_claims(

@@ -1,5 +1,6 @@
-"""The gate cost sample of the runtime table: every pair Top1 or QCSA proposes on the timed sequence, registered
-afresh in one thread, per descriptor (qcsa.diagnostics.runtime.time_gate_requests)."""
+"""The gate cost sample of the runtime table: the pairs Top1 or QCSA proposes on the timed sequence (all, or a
+uniform sample of runtime.gate_sample_pairs), registered afresh in one thread, per descriptor
+(qcsa.diagnostics.runtime.time_gate_requests)."""
 # ruff: noqa: E402 (the thread variables are set before numpy is imported)
 
 import os
@@ -28,7 +29,7 @@ top1, qcsa = keyed(inputs.top1_proposals, params.descriptors), keyed(inputs.qcsa
 tables = {}
 for descriptor in params.descriptors:
     proposals = [read_proposals(top1[descriptor]), read_proposals(qcsa[descriptor])]
-    tables[descriptor] = time_gate_requests(scans, proposals, timed.name, gate)
+    tables[descriptor] = time_gate_requests(scans, proposals, timed.name, gate, runtime.gate_sample_pairs)
     log.info("%s/%s: %d pairs, mean %.1f ms", descriptor, timed.name, len(tables[descriptor]),
              tables[descriptor]["gate_ms"].mean())  # fmt: skip
 write_gate_timing(tables, timed.name, snakemake.output[0])

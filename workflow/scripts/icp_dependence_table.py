@@ -2,7 +2,7 @@
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
 from qcsa.metrics.record import by_policy, read_metrics
-from qcsa.report.icp_dependence import AUDIT_ROWS, ICP_DEPENDENCE_COLUMNS, icp_dependence_caption, icp_dependence_rows
+from qcsa.report.icp_dependence import ICP_DEPENDENCE_COLUMNS, audit_row, icp_dependence_caption, icp_dependence_rows
 from qcsa.report.tables import write_table
 
 from script_logging import log_to_rule_log
@@ -10,7 +10,7 @@ from script_logging import log_to_rule_log
 log = log_to_rule_log(snakemake)
 params = snakemake.params
 records = by_policy([read_metrics(path) for path in snakemake.input.metrics])
-rows = icp_dependence_rows([AUDIT_ROWS[policy] for policy in params.policies], records)
+rows = icp_dependence_rows([audit_row(policy) for policy in params.policies], records)
 log.info("\n%s", rows.to_string(index=False))
 gate, labels = GateConfig.model_validate(params.gate), LabelsConfig.model_validate(params.labels)
 write_table(

@@ -4,7 +4,7 @@ import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, validate_subset
 from qcsa.metrics.record import read_metrics
-from qcsa.report.lib_sparse import POLICY_BLOCKS, lib_sparse_caption, lib_sparse_rows, write_lib_sparse
+from qcsa.report.lib_sparse import lib_sparse_caption, lib_sparse_rows, policy_block, write_lib_sparse
 
 from script_logging import log_to_rule_log
 
@@ -15,7 +15,7 @@ with pd.option_context("display.width", 200, "display.max_columns", None):
     log.info("\n%s", rows.to_string(index=False))
 write_lib_sparse(
     rows,
-    [POLICY_BLOCKS[policy] for policy in params.policies],
+    [policy_block(policy) for policy in params.policies],
     params.descriptors,
     snakemake.output.tex,
     snakemake.output.csv,

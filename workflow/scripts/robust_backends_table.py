@@ -23,6 +23,8 @@ runs = {key: read_run(path) for key, path in keyed(snakemake.input.runs, params.
 rows, footer = robust_backend_rows(runs, read_metrics(snakemake.input.odometry).pooled)
 with pd.option_context("display.width", 250, "display.max_columns", None):
     log.info("\n%s", pd.concat([rows, footer]).drop(columns=["policy_label", "backend_label"]).to_string(index=False))
-caption = robust_backends_caption(params.dataset, len(params.descriptors), len(params.sequences), parameters)
+caption = robust_backends_caption(
+    params.dataset, len(params.descriptors), len(params.sequences), parameters, bool(params.map_closures_policies)
+)
 write_table(rows, COLUMNS, output.tex, output.csv, caption=caption, label="tab:robust_backends", footer_rows=footer)
 plot_robust_backends_ate_max(rows, footer, output.figure)

@@ -9,6 +9,7 @@ for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import pandas as pd
 
+from qcsa.admission.map_closures import MapClosuresResult
 from qcsa.config import GateConfig, LabelsConfig, QcsaConfig, RuntimeConfig, validate_subset
 from qcsa.diagnostics.runtime import (
     AdmissionSettings,
@@ -19,7 +20,7 @@ from qcsa.diagnostics.runtime import (
     time_family_files,
 )  # fmt: skip
 from qcsa.io.sequence import read_keyframes
-from qcsa.report.runtime import runtime_caption, write_runtime_table
+from qcsa.report.runtime import map_closures_sentence, runtime_caption, write_runtime_table
 from qcsa.rule_inputs import keyed
 
 from script_logging import log_to_rule_log
@@ -41,8 +42,14 @@ timed_pairs = read_gate_timing(inputs.gate_timing, timed.name, descriptors)
 for d in descriptors:
     files = {name: paths[d, timed.name] for name, paths in per_sequence.items()}
     files |= {key: paths[d] for key, paths in per_family.items()}
-    timings.append(time_family_files(files, timed_pairs[d], odometry, settings, runtime.repeats))
+    timings.append(time_family_files(files, timed_pairs[d], odometry, settings, runtime.repeats,
+                                     runtime.gate_sample_pairs))  # fmt: skip
 rows = runtime_rows(timings)
 log.info("\n%s", rows.to_string(index=False))
-caption = runtime_caption(timed, runtime.repeats, qcsa.delta, machine)
+caption = runtime_caption(timed, runtime.repeats, qcsa.delta, machine, runtime.gate_sample_pairs)
+if inputs.map_closures:
+    closures = MapClosuresResult.load(keyed(inputs.map_closures, sequences)[timed.name])
+    maps_ms, closures_ms = closures.ms_per_keyframe()
+    log.info("MapClosures on %s: %.2f + %.2f ms per keyframe", timed.name, maps_ms, closures_ms)
+    caption += map_closures_sentence(timed.name, closures.n_keyframes, maps_ms, closures_ms)
 write_runtime_table(rows, snakemake.output.tex, snakemake.output.csv, caption)

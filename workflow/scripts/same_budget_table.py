@@ -4,7 +4,7 @@ import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, validate_subset
 from qcsa.metrics.record import read_metrics
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS, lib_sparse_rows
+from qcsa.report.lib_sparse import lib_sparse_rows
 from qcsa.report.same_budget import (
     SAME_BUDGET_COLUMNS,
     budget_shortfalls,
@@ -34,7 +34,7 @@ write_table(
     snakemake.output.tex,
     snakemake.output.csv,
     caption=same_budget_caption(
-        budgets, shortfalls, params.delta, DESCRIPTOR_LABELS, validate_subset(DiagnosticsConfig, params.diagnostics)
+        budgets, shortfalls, params.delta, validate_subset(DiagnosticsConfig, params.diagnostics)
     ),
     label="tab:same_budget",
     footer_rows=rows.iloc[1:],

@@ -2,11 +2,11 @@
 
 from qcsa.admission.factors import FactorSet
 from qcsa.config import LabelsConfig
+from qcsa.descriptors.registry import descriptor_label
 from qcsa.diagnostics.ate_attribution import worst_factor_order
 from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.metrics.trajectory import ate_xy_rmse
 from qcsa.pgo.trajectories import read_trajectories
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.trajectories import WORST_FACTORS_MARKED, TrajectoryPanel, plot_sequence_trajectories
 
 from script_logging import log_to_rule_log
@@ -24,7 +24,7 @@ for seq, keyframes_path, figure in zip(params.sequences, inputs.keyframes, snake
         factors = factor_set.of(seq)
         panels.append(
             TrajectoryPanel(
-                title=f"{snakemake.wildcards.policy}, {DESCRIPTOR_LABELS.get(descriptor, descriptor)}",
+                title=f"{snakemake.wildcards.policy}, {descriptor_label(descriptor)}",
                 estimate_xy=estimate[seq][:, :2],
                 factor_pairs=factors[["q", "t"]].to_numpy(),
                 false_factor=~factors["reference_positive"].to_numpy(),

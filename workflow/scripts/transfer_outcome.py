@@ -1,4 +1,6 @@
-"""The five Table VI policies on every transfer evaluation of one family, with library thresholds only: counts."""
+"""The five Table VI policies on every transfer evaluation of every family, with library thresholds only: counts."""
+
+import itertools
 
 from qcsa.calibration import FoldCalibration
 from qcsa.config import (
@@ -18,25 +20,25 @@ from qcsa.transfer.evaluation import TransferSettings, anchor_evaluation, evalua
 from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
-inputs, params, wildcards = snakemake.input, snakemake.params, snakemake.wildcards
+inputs, params = snakemake.input, snakemake.params
 qcsa = validate_subset(QcsaConfig, params.qcsa)
 settings = TransferSettings.from_config(
     qcsa, validate_subset(RetrievalConfig, params.retrieval), TransferEvaluationConfig.model_validate(params.evaluation)
 )
-calibration = FoldCalibration.load(inputs.calibration)
 tests, gate_config = LlrTestConfig.model_validate(params.llr_tests), GateConfig.model_validate(params.gate)
-pairs = [tuple(pair) for pair in params.pairs]
-scores, anchors, gates, outputs = (keyed(paths, pairs) for paths in (inputs.scores, inputs.anchors, inputs.gate,
-                                                                     snakemake.output))  # fmt: skip
-for pair in pairs:
-    query, database = pair
-    evaluation = anchor_evaluation(ScoreFile.load(scores[pair]), TransferAnchors.load(anchors[pair]), settings)
+pairs, descriptors = [tuple(pair) for pair in params.pairs], params.descriptors
+anchors = keyed(inputs.anchors, pairs)
+calibrations = {d: FoldCalibration.load(path) for d, path in keyed(inputs.calibration, descriptors).items()}
+scores, gates, outputs = (keyed(paths, descriptors, pairs) for paths in (inputs.scores, inputs.gate, snakemake.output))
+for descriptor, (query, database) in itertools.product(descriptors, pairs):
+    key = descriptor, (query, database)
+    evaluation = anchor_evaluation(ScoreFile.load(scores[key]), TransferAnchors.load(anchors[key[1]]), settings)
     outcomes = evaluate_policies(
-        evaluation, calibration, delta=qcsa.delta, settings=settings, tests=tests,
-        gate_table=read_gate_table(gates[pair]), gate_config=gate_config,
+        evaluation, calibrations[descriptor], delta=qcsa.delta, settings=settings, tests=tests,
+        gate_table=read_gate_table(gates[key]), gate_config=gate_config,
     )  # fmt: skip
     for policy, outcome in outcomes.items():
         counts, hard_negatives = outcome.counts, outcome.hard_negatives
-        log.info("%s__%s: %s: acc %d, TP %d, FP %d, HN %d/%d", query, database, policy, counts.accepted, counts.tp,
-                 counts.fp, hard_negatives.n_accepted, hard_negatives.n_hard_negative)  # fmt: skip
-    write_outcome(outcomes, outputs[pair], descriptor=wildcards.descriptor, query_seq=query, database_seq=database)
+        log.info("%s %s__%s: %s: acc %d, TP %d, FP %d, HN %d/%d", descriptor, query, database, policy, counts.accepted,
+                 counts.tp, counts.fp, hard_negatives.n_accepted, hard_negatives.n_hard_negative)  # fmt: skip
+    write_outcome(outcomes, outputs[key], descriptor=descriptor, query_seq=query, database_seq=database)

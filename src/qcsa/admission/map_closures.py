@@ -44,10 +44,28 @@ voxel map MapClosures was given), ``integration_ms`` (loading and moving its sca
 worker's voxel map and closure search), wall clock; per closure candidate (C,) ``query_map``, ``reference_map``,
 ``pose`` (C, 4, 4), ``inliers``, the factor ``q``, ``t``, ``meas_x``, ``meas_y`` (m), ``meas_yaw`` (rad) and
 ``passed``; scalars ``seq``, ``local_map_length_m``, ``density_map_resolution_m``, ``inlier_threshold``,
-``map_closures_version``. MapClosures' RANSAC draws its samples from ``std::random_device``, so two runs on the
-same maps can differ: four runs on train02 (10 m maps, 0.15 m cells) gave the same candidates and inlier counts,
-but two candidates of 3-4 inliers (below the default threshold) changed pose, one by 180 deg. The file of one run
-is what later stages read.
+``map_closures_version``.
+
+**Determinism.** MapClosures' 2D RANSAC (``map_closures::RansacAlignment2D``, 688 trials per compared map pair)
+seeds a fresh ``std::mt19937`` from ``std::random_device{}()`` on every trial, and the package exposes no seed
+(``MapClosuresConfig`` has four fields, none a seed). Unseeded, four runs on train02 (10 m maps, 0.15 m cells, 23
+candidates) gave two different outputs: one 5-inlier candidate moved by 0.7 m and 7 deg; earlier trials moved 3-4
+inlier ones by 180 deg. The tables must be the same bytes on every rerun, so the worker runs with a fixed
+``std::random_device``: the wheel's extension imports libstdc++'s ``std::random_device::_M_getval()`` dynamically
+(``nm -D``: ``U _ZNSt13random_device9_M_getvalEv@GLIBCXX_3.4.18``, checked by a test), and
+envs/map_closures_random_device.c, which tools/setup.sh compiles into the venv as ``lib/qcsa_random_device.so``
+(and stops with a message when there is no C compiler), defines that symbol as SplitMix64 over a draw counter
+starting at 0. :func:`run_map_closures` preloads it (``LD_PRELOAD``, in the worker's environment only) with one
+OpenCV thread, so the n-th draw of a run is the n-th of every run; the worker refuses to start without it, and
+:func:`run_map_closures` refuses a result with fewer draws than candidates (a build whose RANSAC would not call
+it). With it, three runs on train02 gave the same bytes and 32,336 draws (47 RANSACs) each, and
+``tests/test_map_closures.py`` runs the worker twice on the same maps and compares the bytes. OpenCV (static in
+the extension, 4.11) dispatches SIMD kernels by CPU up to AVX-512: they are held at AVX2 as torch's are
+(:data:`WORKER_ENVIRONMENT`), and the closures of train01-03 and of the test's maps are the same bytes with every
+kernel above the baseline switched off. The other parts are deterministic by construction: ORB on the density
+image, the Hamming tree (srrg_hbst, even splits), Eigen without runtime dispatch; the timings
+(``integration_ms``, ``closure_ms``) are the only fields that differ between runs, and no table prints them but
+the runtime table.
 """
 
 from __future__ import annotations
@@ -79,6 +97,12 @@ PYTHON_VARIABLE = "QCSA_MAP_CLOSURES_PYTHON"
 VENV_SUFFIX = "-map-closures"
 #: The pre-thinning cube of :func:`integrate_local_maps`, as a fraction of the density-map resolution.
 THINNING_FRACTION = 0.25
+#: The fixed std::random_device the worker runs with (module docstring, "Determinism"): tools/setup.sh compiles
+#: envs/map_closures_random_device.c to ``<map-closures venv>/lib/<SHIM_NAME>``.
+SHIM_NAME = "qcsa_random_device.so"
+#: The worker's environment besides the inherited one: one OpenCV thread (its ORB runs in a thread pool otherwise)
+#: and OpenCV's dispatched kernels held at AVX2, as the project holds torch's (qcsa.cpu_kernels).
+WORKER_ENVIRONMENT = {"OPENCV_FOR_THREADS_NUM": "1", "OPENCV_CPU_DISABLE": "AVX512_SKX"}
 
 
 class MapClosuresFormatError(QcsaFormatError):
@@ -205,20 +229,34 @@ def default_python() -> Path:
     return Path(sys.prefix.rstrip(os.sep) + VENV_SUFFIX) / "bin" / "python"
 
 
+def shim_path(python: str | Path) -> Path:
+    """The fixed std::random_device library of the map-closures venv whose interpreter is ``python``."""
+    return Path(python).parent.parent / "lib" / SHIM_NAME
+
+
+def worker_environment(python: str | Path) -> dict[str, str]:
+    """The worker's environment: this process's, the fixed std::random_device preloaded (in place of any
+    LD_PRELOAD) and :data:`WORKER_ENVIRONMENT` (module docstring, "Determinism")."""
+    return {**os.environ, "LD_PRELOAD": str(shim_path(python)), **WORKER_ENVIRONMENT}
+
+
 def run_map_closures(maps: LocalMaps, density_map_resolution_m: float, python: str | Path | None = None) -> dict:
     """MapClosures' closure candidates between ``maps``, from the worker in the map-closures venv.
 
     Returns the worker's arrays (:mod:`qcsa.admission.map_closures_worker`): ``query_map``, ``reference_map``,
-    ``pose`` (C, 4, 4), ``inliers``, ``map_points``, ``map_ms``, ``map_closures_version``.
+    ``pose`` (C, 4, 4), ``inliers``, ``map_points``, ``map_ms``, ``map_closures_version``, ``random_device_draws``.
     """
     python = Path(python) if python is not None else default_python()
+    setup = (
+        f"The MapClosures engine runs in its own venv ({python.parent.parent}, map-closures==2.2.0 and "
+        f"envs/map_closures.txt, with the fixed std::random_device lib/{SHIM_NAME}), which `make setup` "
+        f"(tools/setup.sh <venv> <python3.11>) builds beside the main venv as <venv>{VENV_SUFFIX}; run it, or set "
+        f"{PYTHON_VARIABLE} to that venv's python"
+    )
     if not python.is_file():
-        raise MapClosuresEnvironmentError(
-            f"{python}: no such interpreter. The MapClosures engine runs in its own venv "
-            f"({python.parent.parent}, map-closures==2.2.0 and envs/map_closures.txt), which `make setup` "
-            f"(tools/setup.sh <venv> <python3.11>) builds beside the main venv as <venv>{VENV_SUFFIX}; "
-            f"run it, or set {PYTHON_VARIABLE} to that venv's python"
-        )
+        raise MapClosuresEnvironmentError(f"{python}: no such interpreter. {setup}")
+    if not shim_path(python).is_file():
+        raise MapClosuresEnvironmentError(f"{shim_path(python)}: no such library. {setup}")
     with tempfile.TemporaryDirectory(prefix="qcsa-map-closures-") as scratch:
         request, reply = Path(scratch) / "local_maps.npz", Path(scratch) / "closures.npz"
         np.savez(
@@ -231,7 +269,7 @@ def run_map_closures(maps: LocalMaps, density_map_resolution_m: float, python: s
         # -I: isolated mode, so neither the worker's folder (whose map_closures.py is this module, which would shadow
         # the package) nor PYTHONPATH and user site-packages reach the venv's imports.
         command = [str(python), "-I", str(WORKER), str(request), str(reply)]
-        done = subprocess.run(command, capture_output=True, text=True)
+        done = subprocess.run(command, capture_output=True, text=True, env=worker_environment(python))
         if done.returncode != 0:
             raise MapClosuresEnvironmentError(
                 f"{python} {WORKER.name} exited with {done.returncode}:\n{done.stderr[-3000:]}"
@@ -241,6 +279,13 @@ def run_map_closures(maps: LocalMaps, density_map_resolution_m: float, python: s
     n_maps = len(maps)
     if result["map_points"].shape != (n_maps,) or result["pose"].shape != (len(result["inliers"]), 4, 4):
         raise MapClosuresEnvironmentError(f"{python} {WORKER.name}: output does not match {n_maps} local maps")
+    if len(result["inliers"]) and int(result["random_device_draws"]) < len(result["inliers"]):
+        # Every candidate comes out of a RANSAC that draws once per trial: the preloaded shim was not the one called.
+        raise MapClosuresEnvironmentError(
+            f"{python} {WORKER.name}: {len(result['inliers'])} closure candidates but "
+            f"{int(result['random_device_draws'])} draws from the fixed std::random_device ({shim_path(python)}): "
+            "this map_closures build does not call libstdc++'s std::random_device, its RANSAC is not fixed"
+        )
     return result
 
 
@@ -312,6 +357,18 @@ class MapClosuresResult:
     density_map_resolution_m: float
     inlier_threshold: int
     map_closures_version: str
+
+    @property
+    def n_keyframes(self) -> int:
+        return int(self.map_stop[-1]) if len(self.map_stop) else 0
+
+    def ms_per_keyframe(self) -> tuple[float, float]:
+        """Wall-clock milliseconds per keyframe of building the local maps (loading and moving the scans) and of
+        MapClosures' own work (its voxel maps and closure search), over the sequence (NaN without keyframes)."""
+        n = self.n_keyframes
+        if n == 0:
+            return float("nan"), float("nan")
+        return float(np.sum(self.integration_ms)) / n, float(np.sum(self.closure_ms)) / n
 
     def factors(self, passed_only: bool = True) -> pd.DataFrame:
         """``q, t, meas_x, meas_y, meas_yaw, inliers`` of the closures (those above the threshold by default)."""

@@ -23,12 +23,19 @@ RANSAC inliers; the inlier threshold is left to the caller): ``query_map``, ``re
 ``pose`` float64 (C, 4, 4), MapClosures' ``ClosureCandidate.pose``, which maps reference-map points into the
 query map's frame (p_query = pose @ p_reference), ``inliers`` int64 (C,); per map ``map_points`` int64 (M,) (the
 voxel map's points MapClosures was given) and ``map_ms`` float64 (M,) (voxel map + closure search, wall clock);
-``map_closures_version`` (str).
+``map_closures_version`` (str); ``random_device_draws`` int64 (scalar): the values MapClosures drew from
+``std::random_device``.
+
+Determinism: the process must run with the fixed ``std::random_device`` preloaded (``LD_PRELOAD`` of
+``<venv>/lib/qcsa_random_device.so``, envs/map_closures_random_device.c, which ``run_map_closures`` sets with one
+OpenCV thread); the worker refuses to start without it. Then the n-th draw is the same on every run, and so is
+every closure.
 
 Maps are added in order with their index as MapClosures' map id (0, 1, ...): it compares a query map with every
 map of id below query - 3. An empty map is not added (its id then never closes).
 """
 
+import ctypes
 import sys
 import time
 
@@ -43,7 +50,26 @@ from map_closures.voxel_map import VoxelMap
 VOXEL_MAP_MAX_DISTANCE_M = 100.0
 
 
-def run(maps: dict) -> dict:
+#: What the fixed std::random_device exports (envs/map_closures_random_device.c).
+DRAWS_SYMBOL = "qcsa_random_device_draws"
+
+
+def random_device_draws():
+    """The preloaded fixed std::random_device's draw counter (a function of no argument); SystemExit without it."""
+    try:
+        counter = getattr(ctypes.CDLL(None), DRAWS_SYMBOL)
+    except AttributeError:
+        raise SystemExit(
+            "the fixed std::random_device is not preloaded (LD_PRELOAD=<venv>/lib/qcsa_random_device.so, built by "
+            "tools/setup.sh; qcsa.admission.map_closures.run_map_closures sets it): MapClosures' RANSAC would draw "
+            "from the system's entropy and its closures would change between runs"
+        ) from None
+    counter.restype = ctypes.c_uint64
+    counter.argtypes = []
+    return counter
+
+
+def run(maps: dict, draws=None) -> dict:
     offsets = np.asarray(maps["offsets"], dtype=np.int64)
     points = np.asarray(maps["points"], dtype=np.float64).reshape(-1, 3)
     n_maps = len(offsets) - 1
@@ -73,6 +99,7 @@ def run(maps: dict) -> dict:
         "map_points": map_points,
         "map_ms": map_ms,
         "map_closures_version": np.array(MAP_CLOSURES_VERSION),
+        "random_device_draws": np.int64(draws() if draws is not None else -1),
     }
 
 
@@ -80,9 +107,10 @@ def main(argv: list) -> int:
     if len(argv) != 3:
         print(f"usage: {argv[0]} <local_maps.npz> <closures.npz>", file=sys.stderr)
         return 2
+    draws = random_device_draws()
     with np.load(argv[1], allow_pickle=False) as data:
         maps = {key: data[key] for key in data.files}
-    result = run(maps)
+    result = run(maps, draws)
     with open(argv[2], "wb") as handle:
         np.savez(handle, **result)
     return 0

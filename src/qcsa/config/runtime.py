@@ -10,3 +10,5 @@ class RuntimeConfig(Section):
 
     sequence: Name | None  # None: the evaluation sequence with the highest wrong-far top-1 rate
     repeats: PositiveInt
+    # Pairs timed per family: a uniform sample of the pairs requested on the timed sequence (None: every pair).
+    gate_sample_pairs: PositiveInt | None

@@ -17,6 +17,9 @@ class Descriptor(ABC):
     (column shift, phase) return it; others return NaN yaw.
     """
 
+    #: The family's name in the tables (None: tables print its config name).
+    label: str | None = None
+
     @abstractmethod
     def compute(self, points: np.ndarray) -> np.ndarray:
         """Descriptor of one (n, 3) sensor-frame scan in metres."""

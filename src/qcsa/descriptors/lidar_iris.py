@@ -63,6 +63,8 @@ SPECTRA_BYTES = 1024 * 2**20
 class LidarIris(Descriptor):
     """LiDAR Iris image and LoG-Gabor template; masked Hamming distance at the phase-correlation shift."""
 
+    label = "LiDAR Iris"
+
     @validate_call
     def __init__(
         self,

@@ -91,6 +91,8 @@ def symmetric_eigenvalues(matrices: np.ndarray) -> np.ndarray:
 class NdtMapCode(Descriptor):
     """NDT-Map-Code matrix of one scan; 1 - |correlation coefficient| over all column shifts."""
 
+    label = "NDT-MC"
+
     @validate_call
     def __init__(
         self,

@@ -40,6 +40,11 @@ _IDENTIFIER = r"[A-Za-z_][A-Za-z0-9_]*"
 _PLUGIN_KIND = re.compile(rf"^{_IDENTIFIER}(\.{_IDENTIFIER})*:{_IDENTIFIER}$")
 
 
+def descriptor_label(name: str) -> str:
+    """The table label of configured family ``name``: a built-in family's ``label``, any other name as it is."""
+    return BUILTINS[name].label if name in BUILTINS else name
+
+
 class DescriptorKindError(ValueError):
     """A descriptor kind that is neither a built-in nor an importable Descriptor class."""
 

@@ -76,6 +76,8 @@ FEATURES = (
 class RingPP(Descriptor):
     """RING++ (feature BEV) or RING (occupancy BEV): Radon |FFT| maps, circular cross-correlation over yaw."""
 
+    label = "RING++"
+
     @validate_call
     def __init__(
         self,

@@ -57,6 +57,8 @@ POLAR_ROOTS = ((0, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1))
 class ScanContextPP(Descriptor):
     """Polar or Cartesian max-height context with sector-key-aligned column-cosine distance."""
 
+    label = "ScanContext++"
+
     @validate_call
     def __init__(
         self,

@@ -14,8 +14,9 @@ top-1 rate of the dataset table, :func:`aliasing_heavy_sequence`):
 * **G-ICP/q** of QCSA and Top1+G-ICP: gate evaluations over query groups on that sequence, from the
   factor files' counters (the paper's definition); the timed admission must evaluate exactly QCSA's
   counted pairs.
-* **Gate cost** (:func:`time_registrations`): every unique pair either policy gated on the sequence
-  (Top1's proposals and QCSA's evaluated representatives) registered afresh in one thread, each from
+* **Gate cost** (:func:`time_registrations`): the unique pairs either policy gated on the sequence
+  (Top1's proposals and QCSA's evaluated representatives; all, or those of a uniform sample of the requested
+  pairs, ``runtime.gate_sample_pairs`` per family) registered afresh in one thread, each from
   its two stored scans: both scans preprocessed as the gate does (voxel grid and covariances,
   :func:`qcsa.gate.registration.prepare_scan`) and registered (:func:`qcsa.gate.registration.register`);
   reading the scans is not timed. ``align_ms`` is the registration alone (the gate table's
@@ -181,10 +182,17 @@ def time_registrations(scans: ScanStore, pairs: np.ndarray, init_yaw: np.ndarray
                          "align_ms": align_ms})  # fmt: skip
 
 
-def time_gate_requests(scans: ScanStore, proposals: list[pd.DataFrame], seq: str, config: GateConfig) -> pd.DataFrame:
-    """Every unique pair the proposal tables request on ``seq`` registered afresh in one thread
-    (:func:`time_registrations` columns): the sample :func:`time_family` selects the gated pairs from."""
+def time_gate_requests(
+    scans: ScanStore, proposals: list[pd.DataFrame], seq: str, config: GateConfig, sample_pairs: int | None = None
+) -> pd.DataFrame:
+    """The unique pairs the proposal tables request on ``seq`` registered afresh in one thread
+    (:func:`time_registrations` columns): all of them, or a uniform sample of ``sample_pairs`` (NumPy's
+    default_rng(0), in the pairs' (q, t) order). :func:`time_family` selects the gated pairs from it: a uniform
+    sample of the requested pairs holds a uniform sample of the gated ones, so their mean cost is unbiased."""
     pairs, init_yaw = gate_requests(proposals, seq)
+    if sample_pairs is not None and len(pairs) > sample_pairs:
+        keep = np.sort(np.random.default_rng(0).choice(len(pairs), sample_pairs, replace=False))
+        pairs, init_yaw = pairs[keep], init_yaw[keep]
     return time_registrations(scans, pairs, init_yaw, config)
 
 
@@ -215,9 +223,15 @@ def read_gate_timing(path: str | Path, seq: str, descriptors: list[str]) -> dict
     return {d: groups[d].drop(columns="descriptor").reset_index(drop=True) for d in descriptors}
 
 
-def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str) -> pd.DataFrame:
-    """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, in their order;
-    ValueError naming ``source`` if one was not timed (a table timed from other proposals)."""
+def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str, sampled: bool = False) -> pd.DataFrame:
+    """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, in their order.
+    A complete timing must hold every gated pair, a ``sampled`` one at least one: ValueError naming ``source``
+    otherwise (a table timed from other proposals)."""
+    if sampled:
+        wanted = pd.MultiIndex.from_arrays([pairs[:, 0], pairs[:, 1]])
+        pairs = pairs[wanted.isin(pd.MultiIndex.from_frame(timed[["q", "t"]]))]
+        if not len(pairs):
+            raise ValueError(f"{source}: no gated pair in the timed sample: it was timed from other proposals")
     try:
         return lookup(timed, pairs)
     except KeyError as exc:
@@ -251,12 +265,14 @@ def time_family(
     factor_sets: dict[str, FactorSet],
     settings: AdmissionSettings,
     repeats: int,
+    sample_pairs: int | None = None,
 ) -> FamilyTiming:
     """Overhead, G-ICP/q counters and gate cost of one family on the score file's sequence.
 
-    ``timed_pairs`` is the family's :func:`time_gate_requests` table of the sequence (a superset of the
-    gated pairs); ``factor_sets`` are the TOP1 and QCSA factor files of the family (their counters give
-    G-ICP/q); ``top1_proposals`` Top1's proposals (every one is gated).
+    ``timed_pairs`` is the family's :func:`time_gate_requests` table of the sequence (every requested pair, a
+    superset of the gated ones, or, when it has ``sample_pairs`` rows, a uniform sample); ``factor_sets`` are the
+    TOP1 and QCSA factor files of the family (their counters give G-ICP/q); ``top1_proposals`` Top1's proposals
+    (every one is gated).
     """
     seq = score_file.query_seq
     admission = time_qcsa_admission(score_file, fold, gate_table, odometry_xyz, settings, repeats)
@@ -272,7 +288,9 @@ def time_family(
             f"file counts {evaluations[QCSA]}: the factors were made with other settings"
         )
     pairs, _ = gate_requests([top1_proposals, admission.evaluated_pairs], seq)
-    registrations = gated_registrations(timed_pairs, pairs, f"the gate timing of {score_file.descriptor} on {seq}")
+    sampled = sample_pairs is not None and len(timed_pairs) >= sample_pairs
+    source = f"the gate timing of {score_file.descriptor} on {seq}"
+    registrations = gated_registrations(timed_pairs, pairs, source, sampled)
     log.info(
         "%s/%s: %d queries, overhead %s ms/q, G-ICP evaluations %s, %d unique gated pairs: mean %.1f ms",
         score_file.descriptor, seq, admission.n_queries, np.round(admission.ms_per_query, 3), evaluations,
@@ -288,6 +306,7 @@ def time_family_files(
     odometry_xyz: np.ndarray,
     settings: AdmissionSettings,
     repeats: int,
+    sample_pairs: int | None = None,
 ) -> FamilyTiming:
     """:func:`time_family` from one family's files on the timed sequence: ``files`` maps ``scores``, ``folds``,
     ``gate``, ``top1_proposals``, ``top1_factors`` and ``qcsa_factors`` to their paths."""
@@ -301,6 +320,7 @@ def time_family_files(
         {TOP1: FactorSet.load(files["top1_factors"]), QCSA: FactorSet.load(files["qcsa_factors"])},
         settings,
         repeats,
+        sample_pairs,
     )
 
 

@@ -14,15 +14,9 @@ import pandas as pd
 
 from qcsa.config import LlrTestConfig
 from qcsa.metrics.record import MetricsRecord, aggregate
+from qcsa.policies import label, table_policies
 from qcsa.report.tables import Column, write_table
 
-#: Stage number and row label of each policy, in table order.
-STAGES = {
-    "llr_vanilla": (1, "Vanilla LLR Test"),
-    "llr_hardneg": (2, "+ HN null"),
-    "llr_pair_quantile": (3, "+ Pair quantile"),
-    "qcsa": (4, "+ Query+segment"),
-}
 ABLATION_COLUMNS = [
     Column("stage", "Stage", "c", "{:d}"),
     Column("variant", "Variant", "l"),
@@ -38,7 +32,7 @@ def ablation_rows(records: dict[str, list[MetricsRecord]]) -> pd.DataFrame:
     """Rows from each stage policy's metrics records (one per descriptor), counts summed over descriptors."""
     rows = []
     for policy, entries in records.items():
-        stage, variant = STAGES[policy]
+        stage, variant = table_policies("qcs_ablation").index(policy) + 1, label(policy, "qcs_ablation")
         counts = aggregate([record.pooled for record in entries]).counts
         rows.append(
             {

@@ -11,26 +11,18 @@ from __future__ import annotations
 
 import pandas as pd
 
+from qcsa.descriptors.registry import descriptor_label
 from qcsa.diagnostics.ate_attribution import ate_minus_column
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
+from qcsa.policies import label
 from qcsa.report.tables import Column, escape_latex
 
-#: Display names of the attributed policies (Tables I and IV).
-POLICY_LABELS = {
-    "qcsa": "QCSA",
-    "top1": "Top1+G-ICP",
-    "top1_score": "Top1+G-ICP score",
-    "top1_fitness": "Top1+G-ICP fitness",
-    "top1_run_balanced": "Top1+G-ICP run-balanced",
-    "seqslam": "SeqSLAM",
-}
 ALL_FAMILIES = "all"
 
 
 def _summary_row(policy: str, descriptor: str, family: str, runs: pd.DataFrame, removal_counts: list[int]) -> dict:
     worst = runs.loc[runs["ate_all_m"].idxmax()]
     return {
-        "method": POLICY_LABELS.get(policy, policy),
+        "method": label(policy),
         "family": family,
         "policy": policy,
         "descriptor": descriptor,
@@ -67,11 +59,11 @@ def ate_attribution_rows(
     for policy in policies:
         tables = {descriptor: table for (p, descriptor), table in runs.items() if p == policy}
         for descriptor, table in tables.items():
-            family = DESCRIPTOR_LABELS.get(descriptor, descriptor)
+            family = descriptor_label(descriptor)
             rows.append(_summary_row(policy, descriptor, family, table, removal_counts))
         everything = pd.concat([table.assign(descriptor=d) for d, table in tables.items()], ignore_index=True)
         worst_descriptor = everything.loc[everything["ate_all_m"].idxmax(), "descriptor"]
-        family = f"{ALL_FAMILIES} ({DESCRIPTOR_LABELS.get(worst_descriptor, worst_descriptor)})"
+        family = f"{ALL_FAMILIES} ({descriptor_label(worst_descriptor)})"
         pooled.append(_summary_row(policy, ALL_FAMILIES, family, everything, removal_counts))
     return pd.DataFrame(rows), pd.DataFrame(pooled)
 

@@ -15,13 +15,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from qcsa.descriptors.registry import descriptor_label  # noqa: E402
 from qcsa.diagnostics.calibration_validity import POOLED  # noqa: E402
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS  # noqa: E402
 from qcsa.report.tables import escape_latex, latex_opening  # noqa: E402
 
 
 def _label(descriptor: str) -> str:
-    return "Pooled" if descriptor == POOLED else DESCRIPTOR_LABELS.get(descriptor, descriptor)
+    return "Pooled" if descriptor == POOLED else descriptor_label(descriptor)
 
 
 def _pooled_rows(table: pd.DataFrame) -> pd.DataFrame:

@@ -12,7 +12,9 @@ and the odometry row), II ``icp_dependence`` (one row per policy, gate off/on), 
 stage), the runtime section ``runtime`` (the Aggregate row per policy, ``top1`` and ``qcsa``: ``gicp_q`` on
 the timed sequence and ``verifier_ms_q``, the expected online verifier cost per query, ms). Table VI
 (``helipr_fixed``) the Aggregate row (over families and evaluations) per ``policy``, ``top1_same_acc``,
-``llr_hardneg`` and ``qcsa``, with columns ``acc, fp, P, FA_1k, hn_acc``.
+``llr_hardneg`` and ``qcsa``, with columns ``acc, fp, P, FA_1k, hn_acc``. Beyond the paper, the MapClosures
+table ``map_closures`` (one row per ``policy``: ``qcsa``, ``top1`` aggregated over the families, ``map_closures``,
+``map_closures_gicp``) and the robust back ends' rows of its policies (:func:`map_closures_findings`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ TABLE_SOURCES = {
     "runtime": "runtime",
     "III-D": "calibration_validity",
     "robust": "robust_backends",
+    "MapClosures": "map_closures",
 }
 NOT_BUILT = "table not built"
 AGGREGATE = "Aggregate"
@@ -416,6 +419,59 @@ def robust_backend_findings() -> tuple[Claim, ...]:
               "not reported", at_least(backend("top1", "gnc_tls"), "harmful_rejected_share", 0.5)),
         Claim("robust", "PCM keeps at least 90% of QCSA's true factors (share kept)", "not reported",
               at_least(backend(QCSA, "pcm"), "true_kept_share", 0.9)),
+    )  # fmt: skip
+
+
+def map_closures_findings() -> tuple[Claim, ...]:
+    """QCSA against MapClosures (issue 34; the paper reports none of these): the MapClosures table (QCSA aggregated
+    over the families as in Table I, MapClosures one run) and the robust-back-end rows of both, under GNC-TLS."""
+
+    def backend(policy: str, name: str) -> Selector:
+        return lambda table: _row(table, policy=policy, backend=name)
+
+    def kept_share(policy: str, name: str, part: str, whole: str) -> Selector:
+        """One back end's row of ``policy`` with ``share`` = ``part / whole`` (e.g. true kept over kept)."""
+
+        def select(table: pd.DataFrame) -> pd.Series:
+            row = backend(policy, name)(table).copy()
+            row["share"] = _ratio(row[part], row[whole])
+            return row
+
+        return select
+
+    def harmful_kept_per_graph(policy: str, name: str) -> Selector:
+        def select(table: pd.DataFrame) -> pd.Series:
+            row = backend(policy, name)(table).copy()
+            row["harmful_kept"] = _ratio(row["harmful_factors"] - row["harmful_rejected"], row["graphs"])
+            return row
+
+        return select
+
+    mc = "map_closures"
+    return (
+        Claim("MapClosures", "QCSA's worst-sequence ATE (worst of any family) is below MapClosures' (worst of its "
+              "sequences)", "not reported",
+              _compare(_policy(QCSA), _policy(mc), "ate_max", "{:.3f}", operator.lt, " m")),
+        Claim("MapClosures", "QCSA's worst-sequence ATE is below MapClosures+G-ICP's", "not reported",
+              _compare(_policy(QCSA), _policy(f"{mc}_gicp"), "ate_max", "{:.3f}", operator.lt, " m")),
+        Claim("MapClosures", "QCSA's P (over its families) is higher than MapClosures'", "not reported",
+              _compare(_policy(QCSA), _policy(mc), "P", "{:.3f}", operator.gt)),
+        Claim("MapClosures", "QCSA inserts no more harmful factors per family than MapClosures (Harm. / families)",
+              "not reported", _compare(_policy(QCSA), _policy(mc), "harmful_per_family", "{:.1f}", operator.le)),
+        Claim("robust", "With a robust back end on both: QCSA + GNC-TLS worst ATE <= MapClosures + GNC-TLS worst "
+              "ATE", "not reported",
+              _compare(backend(QCSA, "gnc_tls"), backend(mc, "gnc_tls"), "ate_max", "{:.3f}", operator.le, " m")),
+        Claim("robust", "A robust back end does not make up for MapClosures' admission: QCSA + Gaussian worst ATE <= "
+              "MapClosures + GNC-TLS worst ATE", "not reported",
+              _compare(backend(QCSA, "gaussian"), backend(mc, "gnc_tls"), "ate_max", "{:.3f}", operator.le, " m")),
+        Claim("robust", "Under GNC-TLS QCSA's kept factors are more often true than MapClosures' (true kept / kept, "
+              "per factor)", "not reported",
+              _compare(kept_share(QCSA, "gnc_tls", "true_kept", "kept"), kept_share(mc, "gnc_tls", "true_kept", "kept"),
+                       "share", "{:.3f}", operator.gt)),
+        Claim("robust", "Under GNC-TLS QCSA keeps no more harmful factors per graph (family x sequence) than "
+              "MapClosures", "not reported",
+              _compare(harmful_kept_per_graph(QCSA, "gnc_tls"), harmful_kept_per_graph(mc, "gnc_tls"),
+                       "harmful_kept", "{:.2f}", operator.le)),
     )  # fmt: skip
 
 

@@ -1,71 +1,23 @@
 """The worlds study: the claims table (:mod:`qcsa.report.claims`) on world overlays, one row block per world.
 
-A world overlay ``config/world_<name>.yaml`` is merged onto ``config/config.yaml`` by :func:`world_run_config`
-the way Snakemake merges a ``--configfile`` (mappings merge, lists are replaced), with one addition: a key whose
-overlay value is ``null`` is removed, which is how an overlay keeps only some descriptor families. The merged
-configuration runs the pipeline's ``claims_table`` under ``results/world_<name>/`` (``workflow/rules/worlds.smk``);
-:func:`world_blocks` stacks the default run's claims and each world's into ``claims_worlds`` (CSV columns
-:data:`CLAIMS_WORLDS_COLUMNS`, one block of rows per world, the default first).
+Each study world's configuration (:func:`qcsa.pipeline.worlds.world_run_config`) runs the pipeline's
+``claims_table`` under ``results/world_<name>/`` (``workflow/rules/worlds.smk``); :func:`world_blocks` stacks
+the default run's claims and each world's into ``claims_worlds`` (CSV columns :data:`CLAIMS_WORLDS_COLUMNS`, one
+block of rows per world, the default first).
 """
 
 from __future__ import annotations
 
-import copy
-import hashlib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
-from qcsa.config import validate_config
 from qcsa.report.claims import CLAIMS_CSV_COLUMNS, TIMED_CLAIMS, tracked_cells
 from qcsa.report.tables import escape_latex, format_cell, latex_opening
 
 CLAIMS_WORLDS_COLUMNS = ("world", "dataset", *CLAIMS_CSV_COLUMNS)
 HOLDS_VALUES = ("yes", "no", "n.a.")
-#: The files whose change can change a nested run's outputs (:func:`pipeline_hash`), as globs under the root.
-PIPELINE_SOURCES = ("Snakefile", "workflow/rules/*.smk", "workflow/scripts/*.py", "src/qcsa/**/*.py")
-
-
-def merge_overlay(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` updated by ``overlay``: mappings merge key by key, other values replace, ``None`` removes the key."""
-    merged = copy.deepcopy(dict(base))
-    for key, value in overlay.items():
-        if value is None:
-            merged.pop(key, None)
-        elif isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
-            merged[key] = merge_overlay(merged[key], value)
-        else:
-            merged[key] = copy.deepcopy(value)
-    return merged
-
-
-def world_run_config(base: Mapping[str, Any], overlay: Mapping[str, Any], name: str) -> dict[str, Any]:
-    """The full configuration of world ``name``: ``overlay`` merged onto ``base`` (:func:`merge_overlay`).
-
-    The world must write under its own folders, ``dataset: world_<name>`` and ``paper_tables_dir:
-    results/world_<name>/paper_tables``, so it never touches the default run's results or tracked tables.
-    Raises ValueError for other names and :class:`qcsa.config.ConfigError` for an invalid merged config.
-    """
-    merged = merge_overlay(base, overlay)
-    dataset, tables = f"world_{name}", f"results/world_{name}/paper_tables"
-    if merged.get("dataset") != dataset or merged.get("paper_tables_dir") != tables:
-        raise ValueError(f"world {name!r}: the overlay must set dataset: {dataset} and paper_tables_dir: {tables}")
-    validate_config(merged)
-    return merged
-
-
-def pipeline_hash(root: str | Path) -> str:
-    """Short SHA-256 of the pipeline's rule files, scripts and library (:data:`PIPELINE_SOURCES` under ``root``):
-    a param of the nested runs, so any code change lets each world's pipeline decide what to redo."""
-    root = Path(root)
-    digest = hashlib.sha256()
-    for path in sorted({p for pattern in PIPELINE_SOURCES for p in root.glob(pattern)}):
-        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
 def world_blocks(blocks: Mapping[str, tuple[str, pd.DataFrame]]) -> pd.DataFrame:
     """One block of claim rows per world, in the order given: ``{world: (dataset, claims rows)}``.
 

@@ -15,9 +15,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from qcsa.diagnostics.funnel import POOLED  # noqa: E402
+from qcsa.policies import label  # noqa: E402
 from qcsa.report.tables import Column, escape_latex, latex_table  # noqa: E402
 
-POLICY_LABELS = {"qcsa": "QCSA", "top1": "Top1+G-ICP", "seqslam": "SeqSLAM (same budget)"}
 FUNNEL_LATEX_COLUMNS = [
     Column("policy_label", "Policy", "l"),
     Column("queries", "Queries", fmt="{:d}"),
@@ -34,7 +34,7 @@ FUNNEL_LATEX_COLUMNS = [
 
 def _latex_rows(table: pd.DataFrame) -> pd.DataFrame:
     pooled = table[table["descriptor"] == POOLED].copy()
-    pooled["policy_label"] = [POLICY_LABELS.get(p, p) for p in pooled["policy"]]
+    pooled["policy_label"] = [label(p, "admission_funnel") for p in pooled["policy"]]
     pooled["triggered_split"] = [
         f"{r.triggered} ({r.triggered_positive}/{r.triggered_hard_negative}/{r.triggered_ambiguous}/"
         f"{r.triggered_no_path})"
@@ -87,7 +87,7 @@ def plot_funnel(table: pd.DataFrame, path: str | Path) -> None:
     for k, (policy, row) in enumerate(pooled.iterrows()):
         counts = np.array([row[key] for key, _ in STAGES], dtype=float)
         bars = left.bar(x + (k - (len(pooled) - 1) / 2) * width, np.maximum(counts, 0.5), width,
-                        label=POLICY_LABELS.get(policy, policy))  # fmt: skip
+                        label=label(policy, "admission_funnel"))  # fmt: skip
         left.bar_label(bars, labels=[f"{int(c)}" for c in counts], fontsize=6, rotation=90, padding=2)
     left.set_yscale("log")
     left.set_xticks(x, [label for _, label in STAGES], rotation=20)
@@ -103,7 +103,7 @@ def plot_funnel(table: pd.DataFrame, path: str | Path) -> None:
                 share = row[key] / total
                 right.barh(y, share, left=start, color=colours[j + offset], label=part if len(labels) < 2 else None)
                 start += share
-            labels.append(f"{POLICY_LABELS.get(policy, policy)}: {stage}")
+            labels.append(f"{label(policy, 'admission_funnel')}: {stage}")
             y += 1
     right.set_yticks(range(len(labels)), labels, fontsize=8)
     right.invert_yaxis()

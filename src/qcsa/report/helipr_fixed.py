@@ -16,19 +16,12 @@ from pathlib import Path
 import pandas as pd
 
 from qcsa.config import GateConfig, LlrTestConfig
+from qcsa.policies import label
 from qcsa.report.tables import Column, escape_latex, write_table
 from qcsa.transfer.evaluation import TRANSFER_POLICIES, PolicyOutcome, TransferOutcome
 
 AGGREGATE = "Aggregate"
 ALL_EVALUATIONS = "all"
-#: Row label of each policy, in table order.
-POLICY_LABELS = {
-    "top1": "Top1",
-    "top1_same_acc": "Top1@same-Acc",
-    "llr_vanilla": "Vanilla LLR Test",
-    "llr_hardneg": "HardNeg LLR Test",
-    "qcsa": "QCSA",
-}
 HELIPR_COLUMNS = [
     Column("label", "Policy", "l"),
     Column("acc", "Acc.", fmt="{:d}"),
@@ -50,7 +43,7 @@ def _row(policy: str, descriptor: str, evaluation: str, outcome: PolicyOutcome) 
     counts, hard = outcome.counts, outcome.hard_negatives
     return {
         "policy": policy,
-        "label": POLICY_LABELS[policy],
+        "label": label(policy, "helipr_fixed"),
         "descriptor": descriptor,
         "evaluation": evaluation,
         "acc": counts.accepted,

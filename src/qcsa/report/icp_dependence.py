@@ -18,6 +18,7 @@ import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
 from qcsa.metrics.record import MetricsRecord, aggregate
+from qcsa.policies import policy
 from qcsa.report.lib_sparse import harm_columns, harmful_note, loop_tolerance
 from qcsa.report.tables import Column
 
@@ -43,13 +44,10 @@ class AuditRow:
     policy: str
 
 
-#: Table II rows of the known factor policies.
-AUDIT_ROWS = {
-    "top1_gate_off": AuditRow("Top1", "off", "top1_gate_off"),
-    "top1": AuditRow("Top1", "on", "top1"),
-    "qcsa_gate_off": AuditRow("QCSA", "off", "qcsa_gate_off"),
-    "qcsa": AuditRow("QCSA", "on", "qcsa"),
-}
+def audit_row(name: str) -> AuditRow:
+    """Table II's row of factor policy ``name``: its proposer and gate setting from the catalogue (qcsa.policies)."""
+    entry = policy(name)
+    return AuditRow(entry.method, "on" if entry.gate_on else "off", name)
 
 
 def icp_dependence_rows(rows: list[AuditRow], records: dict[str, list[MetricsRecord]]) -> pd.DataFrame:

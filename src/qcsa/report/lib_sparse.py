@@ -19,19 +19,11 @@ import numpy as np
 import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig
+from qcsa.descriptors.registry import descriptor_label
 from qcsa.metrics.record import MetricsRecord, Summary, aggregate
+from qcsa.policies import label
 from qcsa.report.tables import escape_latex, format_cell, latex_opening
 
-#: Display names of the paper's descriptor families; other names are printed as they are.
-DESCRIPTOR_LABELS = {
-    "lidar_iris": "LiDAR Iris",
-    "scan_context_pp": "ScanContext++",
-    "ndt_map_code": "NDT-MC",
-    "overlap_transformer": "OT",
-    "logg3d_net": "LoGG3D-Net",
-    "ring_pp": "RING++",
-    "minkloc3d_v2": "MinkLoc3Dv2",
-}
 AGGREGATE = "Aggregate"
 ODOMETRY = "odometry"
 LIB_SPARSE_CSV_COLUMNS = (
@@ -69,11 +61,16 @@ class PolicyBlock:
     cells: tuple[Cell, ...]
 
 
-#: Table I blocks of the known policies; the paper shows G-ICP/q only for QCSA (Top1 is 1 per query).
-POLICY_BLOCKS = {
-    "qcsa": PolicyBlock("qcsa", "QCSA", (EDGES, PRECISION, RECALL, FA_1K, GICP_Q, ATE, WRONG_MEAS, HARMFUL)),
-    "top1": PolicyBlock("top1", "Top1+G-ICP", (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS, HARMFUL)),
+#: The columns of each policy block; the paper shows G-ICP/q only for QCSA (Top1 is 1 per query).
+BLOCK_CELLS = {
+    "qcsa": (EDGES, PRECISION, RECALL, FA_1K, GICP_Q, ATE, WRONG_MEAS, HARMFUL),
+    "top1": (EDGES, PRECISION, RECALL, FA_1K, ATE, WRONG_MEAS, HARMFUL),
 }
+
+
+def policy_block(policy: str) -> PolicyBlock:
+    """Table I's block of ``policy``: its catalogue label (qcsa.policies) over its columns (:data:`BLOCK_CELLS`)."""
+    return PolicyBlock(policy, label(policy, "lib_sparse"), BLOCK_CELLS[policy])
 
 
 def _row(descriptor: str, policy: str, summary: Summary) -> dict:
@@ -204,7 +201,7 @@ def lib_sparse_latex(
             cells = [rf"\textbf{{{c}}}" for c in cells]
         return " & ".join(cells) + r" \\"
 
-    lines += [line(d, escape_latex(DESCRIPTOR_LABELS.get(d, d)), False) for d in descriptors]
+    lines += [line(d, escape_latex(descriptor_label(d)), False) for d in descriptors]
     lines += [r"\midrule", line(AGGREGATE, AGGREGATE, True), r"\midrule"]
     odometry = indexed[(AGGREGATE, ODOMETRY)]
     lines += [

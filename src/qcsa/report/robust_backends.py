@@ -24,10 +24,10 @@ import pandas as pd  # noqa: E402
 
 from qcsa.metrics.record import Summary  # noqa: E402
 from qcsa.pgo.robust_backends import DECIDING_BACKENDS  # noqa: E402
+from qcsa.policies import label  # noqa: E402
 from qcsa.report.tables import Column, escape_latex  # noqa: E402
 
 ODOMETRY = "odometry"
-POLICY_LABELS = {"qcsa": "QCSA", "top1": "Top1+G-ICP", "seqslam": "SeqSLAM"}
 BACKEND_LABELS = {
     "gaussian": "Gaussian (paper)",
     "huber": "Huber",
@@ -60,7 +60,7 @@ def _ratio(numerator: float, denominator: float) -> float:
 
 
 def _pooled(policy: str, backend: str, run: pd.DataFrame) -> dict:
-    row = {"policy": policy, "backend": backend, "policy_label": POLICY_LABELS.get(policy, policy),
+    row = {"policy": policy, "backend": backend, "policy_label": label(policy),
            "backend_label": BACKEND_LABELS.get(backend, backend), "graphs": len(run)}  # fmt: skip
     row |= {column: int(run[column].sum()) for column in _SUMMED}
     decides = backend in DECIDING_BACKENDS
@@ -89,12 +89,16 @@ def robust_backend_rows(
     return rows, footer
 
 
-def robust_backends_caption(dataset: str, n_descriptors: int, n_sequences: int, parameters: dict) -> str:
-    """The LaTeX caption: what the rows are, the back ends' parameters (``robust_backends`` keys) and the shares."""
+def robust_backends_caption(
+    dataset: str, n_descriptors: int, n_sequences: int, parameters: dict, map_closures: bool = False
+) -> str:
+    """The LaTeX caption: what the rows are, the back ends' parameters (``robust_backends`` keys) and the shares;
+    ``map_closures``: the table has MapClosures rows (no descriptor, one graph per sequence)."""
     p = parameters["inlier_probability"]
+    families = f"{n_descriptors} descriptor families" + (" (MapClosures: none)" if map_closures else "")
     return (
         f"Front-end admission under robust back ends, dataset {escape_latex(dataset)}: each policy's loop "
-        f"factors pooled over {n_descriptors} descriptor families and {n_sequences} sequences, optimised by the "
+        f"factors pooled over {families} and {n_sequences} sequences, optimised by the "
         f"paper's Gaussian LM, by GTSAM M-estimators on the loop factors (Huber $k={parameters['huber_k']:g}$, "
         f"Cauchy $k={parameters['cauchy_k']:g}$, DCS $\\Phi={parameters['dcs_phi']:g}$, on the whitened residual "
         f"norm), by GTSAM GNC (TLS, Geman-McClure; inlier cost bound $\\frac{{1}}{{2}}\\chi^2_3({p:g})$ of the "
@@ -118,7 +122,7 @@ def plot_robust_backends_ate_max(rows: pd.DataFrame, footer: pd.DataFrame, path:
     for i, policy in enumerate(policies):
         values = rows[rows["policy"] == policy].set_index("backend").reindex(backends)["ate_max"]
         offset = x - 0.4 + width * (i + 0.5)
-        ax.bar(offset, values, width=width, label=POLICY_LABELS.get(policy, policy), zorder=2)
+        ax.bar(offset, values, width=width, label=label(policy), zorder=2)
         for xi, value in zip(offset, values):
             ax.annotate(f"{value:.2f}", (xi, value), ha="center", va="bottom", fontsize=6, xytext=(0, 1),
                         textcoords="offset points")  # fmt: skip

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from qcsa.descriptors.registry import descriptor_label
 from qcsa.diagnostics.runtime import AGGREGATE, QCSA, TOP1, TimedSequence
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.tables import Column, escape_latex, write_table
 
 OVERHEAD_KEYS = ("overhead_ms_q", "overhead_min_ms_q", "overhead_max_ms_q")
@@ -38,7 +38,7 @@ def family_view(rows: pd.DataFrame) -> pd.DataFrame:
         by_policy = rows[rows["descriptor"] == descriptor].set_index("policy")
         top1, qcsa = by_policy.loc[TOP1], by_policy.loc[QCSA]
         view.append({
-            "family": DESCRIPTOR_LABELS.get(descriptor, descriptor),
+            "family": descriptor_label(descriptor),
             "queries": qcsa["queries"],
             "overhead": "{:.2f} ({:.2f}--{:.2f})".format(*qcsa[list(OVERHEAD_KEYS)]),
             "qcsa_gicp_q": qcsa["gicp_q"],
@@ -51,8 +51,12 @@ def family_view(rows: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(view, columns=[c.key for c in RUNTIME_COLUMNS])
 
 
-def runtime_caption(sequence: TimedSequence, repeats: int, delta: float, machine: str) -> str:
-    """The LaTeX caption: the timed sequence (and why), threads, repeats, the machine and how to read it."""
+def runtime_caption(
+    sequence: TimedSequence, repeats: int, delta: float, machine: str, sample_pairs: int | None = None
+) -> str:
+    """The LaTeX caption: the timed sequence (and why), threads, repeats, the gate sample, the machine and how to
+    read it."""
+    sample = "" if sample_pairs is None else f" (among a uniform sample of {sample_pairs} requested pairs per family)"
     chosen = "set by runtime.sequence" if sequence.configured else "the highest of the evaluation sequences"
     seq = f"{escape_latex(sequence.name)} (wrong-far top-1 rate {sequence.alias_rate:.3f}, {chosen})"
     return (
@@ -60,12 +64,22 @@ def runtime_caption(sequence: TimedSequence, repeats: int, delta: float, machine
         f"Overhead: QCSA's descriptor-stage admission at $\\delta={delta:g}$ (segment paths, LLR lookups, best "
         f"segment, boundary, representatives, suppression) from the score file and the LOSO fold, ms per query, "
         f"mean (min--max) over {repeats} repeats; calibration, extraction and score matrices excluded. "
-        "G-ICP/q: gate evaluations per query group on this sequence. Gate: every unique pair Top1+G-ICP or "
-        "QCSA gated on this sequence, registered afresh with both scans' preprocessing (voxel grid, "
+        "G-ICP/q: gate evaluations per query group on this sequence. Gate: the unique pairs Top1+G-ICP or "
+        f"QCSA gated on this sequence{sample}, registered afresh with both scans' preprocessing (voxel grid, "
         "covariances), ms per registration. Cost: the expected online verifier cost per query, Top1 = "
         "G-ICP/q $\\times$ gate mean; QCSA = overhead + G-ICP/q $\\times$ gate mean. Aggregate: queries and "
         "evaluations summed over "
         "families, overhead over every repeat, gate over every family's pairs. Timings differ between runs."
+    )
+
+
+def map_closures_sentence(seq: str, n_keyframes: int, maps_ms: float, closures_ms: float) -> str:
+    """The caption's MapClosures sentence: its milliseconds per keyframe on the timed sequence ``seq``."""
+    return (
+        f" MapClosures (its own front end, no descriptor) on {escape_latex(seq)}: {maps_ms + closures_ms:.1f} ms per "
+        f"keyframe over its {n_keyframes} keyframes, one thread (local maps {maps_ms:.1f}, its voxel maps and closure "
+        f"search {closures_ms:.1f}; timed in its closures job), map building and retrieval included, unlike the "
+        "costs above."
     )
 
 

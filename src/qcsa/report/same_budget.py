@@ -24,19 +24,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from qcsa.config import DiagnosticsConfig  # noqa: E402
+from qcsa.descriptors.registry import descriptor_label  # noqa: E402
+from qcsa.policies import label  # noqa: E402
 from qcsa.report.lib_sparse import AGGREGATE, ODOMETRY, harmful_note  # noqa: E402
 from qcsa.report.tables import Column, escape_latex  # noqa: E402
 
 QCSA = "qcsa"
-#: Display names of Table IV's rows, in the paper's order.
-METHOD_LABELS = {
-    ODOMETRY: "Odometry only",
-    "top1_score": "Top1+G-ICP score",
-    "top1_fitness": "Top1+G-ICP fitness",
-    "top1_run_balanced": "Top1+G-ICP run-balanced",
-    "seqslam": "SeqSLAM",
-    QCSA: "QCSA",
-}
 SAME_BUDGET_CSV_COLUMNS = (
     "method", "P", "R", "FA_1k", "gicp_q", "ate_mean", "ate_max", "factors",
     "policy", "budget", "tp", "fp", "n_positive", "query_groups", "gate_evaluations",
@@ -101,7 +94,7 @@ def same_budget_rows(descriptor_rows: pd.DataFrame, policies: list[str]) -> pd.D
         is_odometry = policy == ODOMETRY
         rows.append(
             {
-                "method": METHOD_LABELS.get(policy, policy),
+                "method": label(policy),
                 "P": source["P"],
                 "R": source["R"],
                 "FA_1k": source["FA_1k"],
@@ -128,12 +121,11 @@ def same_budget_caption(
     budgets: dict[str, int],
     shortfalls: list[Shortfall],
     delta: float,
-    descriptor_labels: dict[str, str],
     diagnostics: DiagnosticsConfig,
 ) -> str:
     """The LaTeX caption of Table IV: the budget, what is pooled, what G-ICP/q counts, any shortfall."""
     def name(descriptor: str) -> str:
-        return escape_latex(descriptor_labels.get(descriptor, descriptor))
+        return escape_latex(descriptor_label(descriptor))
 
     per_family = ", ".join(f"{name(d)} {n}" for d, n in budgets.items())
     text = (
@@ -151,7 +143,7 @@ def same_budget_caption(
     )
     if shortfalls:
         short = "; ".join(
-            f"{escape_latex(METHOD_LABELS.get(s.policy, s.policy))} on {name(s.descriptor)} "
+            f"{escape_latex(label(s.policy))} on {name(s.descriptor)} "
             f"{s.factors} of {s.budget}"
             for s in shortfalls
         )

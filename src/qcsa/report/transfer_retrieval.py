@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from qcsa.descriptors.registry import descriptor_label
 from qcsa.report.helipr_fixed import ALL_EVALUATIONS, evaluation_name
-from qcsa.report.lib_sparse import DESCRIPTOR_LABELS
 from qcsa.report.tables import Column, escape_latex, write_table
 from qcsa.scores.storage import ScoreFile
 from qcsa.transfer.anchors import TransferAnchors
@@ -94,7 +94,7 @@ def _summary(descriptor: str, evaluation: str, parts: list[AnchorRetrieval], top
     n_answerable = int(answerable.sum())
     return {
         "descriptor": descriptor,
-        "label": DESCRIPTOR_LABELS.get(descriptor, descriptor),
+        "label": descriptor_label(descriptor),
         "evaluation": evaluation,
         "query_anchors": len(answerable),
         "answerable": n_answerable,

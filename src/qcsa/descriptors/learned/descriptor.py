@@ -189,6 +189,8 @@ class LearnedDescriptor(Descriptor):
 class OverlapTransformer(LearnedDescriptor):
     """OverlapTransformer on a range image of the scan; Euclidean distance."""
 
+    label = "OT"
+
     metric = "euclidean"
 
     @validate_call
@@ -235,6 +237,8 @@ class OverlapTransformer(LearnedDescriptor):
 class LoGG3DNetDescriptor(LearnedDescriptor):
     """LoGG3D-Net on ``voxel_m`` voxels of the full scan; cosine distance."""
 
+    label = "LoGG3D-Net"
+
     metric = "cosine"
 
     @validate_call
@@ -268,6 +272,8 @@ class LoGG3DNetDescriptor(LearnedDescriptor):
 
 class MinkLoc3Dv2Descriptor(LearnedDescriptor):
     """MinkLoc3Dv2 on a PointNetVLAD-style submap made from the scan; cosine distance."""
+
+    label = "MinkLoc3Dv2"
 
     metric = "cosine"
 
