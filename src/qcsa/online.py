@@ -43,6 +43,7 @@ from qcsa.calibration import FoldCalibration
 from qcsa.config import DescriptorEntry, GateConfig, LabelsConfig, QcsaConfig, RetrievalConfig
 from qcsa.descriptors.base import Descriptor
 from qcsa.descriptors.registry import build_descriptor
+from qcsa.errors import QcsaError
 from qcsa.gate.registration import PreparedScan, Registration, prepare_scan, register
 from qcsa.gate.table import passes_gate
 from qcsa.labels import MotionClusterTracker
@@ -52,12 +53,12 @@ from qcsa.scores.retrieval import top_m
 from qcsa.segments import anchored_paths, best_segments, pair_values, path_scores
 
 
-class KeyframeError(ValueError):
+class KeyframeError(QcsaError, ValueError):
     """A keyframe given to :meth:`Admitter.add` is unusable (repeated id, non-finite pose, descriptor or scan,
     wrong shape); the message names its id. The admitter is left as it was before the call."""
 
 
-class CalibrationMismatchError(ValueError):
+class CalibrationMismatchError(QcsaError, ValueError):
     """The calibration was fitted for another family, horizon or retrieval setting; the message names the file."""
 
 

@@ -17,45 +17,38 @@ from qcsa.admission.proposals import write_proposals
 from qcsa.admission.seqslam import SeqSlamSearch, seqslam_proposals
 from qcsa.config import ScoresConfig, SeqSlamConfig
 from qcsa.descriptors.registry import build_descriptor
-from qcsa.scores.compute import cross_score_matrix, paths_score_file, score_matrix
+from qcsa.scores.compute import cross_score_matrix, sequence_score_file
 from qcsa.scores.storage import ScoreFile, resolve_storage
 
 from script_logging import log_to_rule_log
 
 log = log_to_rule_log(snakemake)
-params, wildcards = snakemake.params, snakemake.wildcards
+params, wildcards, inputs = snakemake.params, snakemake.wildcards, snakemake.input
 descriptor = build_descriptor(params.entry["kind"], params.entry["params"])
 m = params.retrieval["top_m"]
-queries = np.load(snakemake.input.queries)
-start = time.perf_counter()
-if "database" in snakemake.input.keys():
-    query_seq, database_seq, exclusion, storage = wildcards.query_seq, wildcards.database_seq, -1, "dense"
-    scores, yaw = cross_score_matrix(descriptor, queries, np.load(snakemake.input.database))
-    search = None
+queries = np.load(inputs.queries)
+start, search = time.perf_counter(), None
+if "database" in inputs.keys():
+    query_seq, database_seq, storage = wildcards.query_seq, wildcards.database_seq, "dense"
+    scores, yaw = cross_score_matrix(descriptor, queries, np.load(inputs.database))
+    result = ScoreFile.from_matrix(wildcards.descriptor, query_seq, database_seq, -1, scores, yaw, m)
 else:
     query_seq = database_seq = wildcards.seq
-    exclusion = params.retrieval["exclusion_frames"]
-    settings = ScoresConfig.model_validate(params.scores)
-    seqslam = SeqSlamConfig.model_validate(params.seqslam)
+    settings, seqslam = ScoresConfig.model_validate(params.scores), SeqSlamConfig.model_validate(params.seqslam)
     storage = resolve_storage(settings.storage, len(queries), settings.dense_max_keyframes)
     search = SeqSlamSearch(len(queries), seqslam)  # fed every scored block, in either storage
-    if storage == "paths":
-        result = paths_score_file(
-            wildcards.descriptor, query_seq, descriptor, queries, exclusion, m=m,
-            directions=params.paths["directions"], h_max=params.paths["h_max"], null_pairs=settings.null_pairs,
-            rng=np.random.default_rng(settings.seed), on_block=search.add_rows,
-        )  # fmt: skip
-    else:
-        scores, yaw = score_matrix(descriptor, queries, exclusion, on_block=search.add_rows)
+    result = sequence_score_file(
+        wildcards.descriptor, query_seq, descriptor, queries, params.retrieval["exclusion_frames"], m=m,
+        storage=storage, directions=params.paths["directions"], h_max=params.paths["h_max"],
+        null_pairs=settings.null_pairs, rng=np.random.default_rng(settings.seed), on_block=search.add_rows,
+    )  # fmt: skip
 seconds = time.perf_counter() - start - (search.seconds if search is not None else 0.0)
-if storage == "dense":
-    result = ScoreFile.from_matrix(wildcards.descriptor, query_seq, database_seq, exclusion, scores, yaw, m)
 log.info("%s %s vs %s: %s storage, %d queries x %d database keyframes in %.2f s", wildcards.descriptor, query_seq,
          database_seq, storage, result.n_queries, result.n_database, seconds)  # fmt: skip
 result.save(snakemake.output.scores)
 if search is not None:
     matches = search.matches()
-    write_proposals(seqslam_proposals(matches, query_seq, exclusion, f"{wildcards.descriptor}/{query_seq}"),
+    write_proposals(seqslam_proposals(matches, query_seq, result.exclusion, f"{wildcards.descriptor}/{query_seq}"),
                     snakemake.output.seqslam)  # fmt: skip
     log.info("SeqSLAM: %d matches in %.2f s (d_s %d, R %d, velocities [%g, %g], uniqueness window %d)",
              len(matches.q), search.seconds, seqslam.sequence_length, seqslam.contrast_window, seqslam.v_min,

@@ -82,6 +82,7 @@ import numpy as np
 import pandas as pd
 
 from qcsa.config import MapClosuresConfig
+from qcsa.errors import QcsaError
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
@@ -109,7 +110,7 @@ class MapClosuresFormatError(QcsaFormatError):
     """A MapClosures closures file does not follow its format; the message names the file."""
 
 
-class MapClosuresEnvironmentError(RuntimeError):
+class MapClosuresEnvironmentError(QcsaError, RuntimeError):
     """The map-closures venv is missing or its worker failed; the message names the interpreter."""
 
 

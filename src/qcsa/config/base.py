@@ -14,6 +14,8 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, create_model
 
+from qcsa.errors import QcsaError
+
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]
@@ -34,7 +36,7 @@ def _horizon(horizon: list[int]) -> list[int]:
 Horizon = Annotated[list[PositiveInt], Field(min_length=2, max_length=2), AfterValidator(_horizon)]
 
 
-class ConfigError(ValueError):
+class ConfigError(QcsaError, ValueError):
     """Invalid configuration: names the key path and the expected form."""
 
 

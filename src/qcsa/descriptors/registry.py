@@ -25,6 +25,7 @@ from qcsa.descriptors.lidar_iris import LidarIris
 from qcsa.descriptors.ndt_map_code import NdtMapCode
 from qcsa.descriptors.ring_pp import RingPP
 from qcsa.descriptors.scan_context_pp import ScanContextPP
+from qcsa.errors import QcsaError
 
 BUILTINS: dict[str, type[Descriptor]] = {
     "lidar_iris": LidarIris,
@@ -45,7 +46,7 @@ def descriptor_label(name: str) -> str:
     return BUILTINS[name].label if name in BUILTINS else name
 
 
-class DescriptorKindError(ValueError):
+class DescriptorKindError(QcsaError, ValueError):
     """A descriptor kind that is neither a built-in nor an importable Descriptor class."""
 
 

@@ -34,6 +34,7 @@ from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered
 from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig
 from qcsa.diagnostics.calibration_validity import QUERY_KINDS, candidate_path_classes, query_kinds
+from qcsa.errors import QcsaError
 from qcsa.labels import ReferenceLabels, motion_clusters
 from qcsa.metrics.counts import factor_is_true
 from qcsa.metrics.factor_quality import FALSE_FACTOR_KINDS, false_factor_kinds
@@ -47,7 +48,7 @@ FUNNEL_COLUMNS = (
 )  # fmt: skip
 
 
-class FunnelMismatchError(RuntimeError):
+class FunnelMismatchError(QcsaError, RuntimeError):
     """The recomputed funnel disagrees with a factor file or its counters."""
 
 

@@ -1,7 +1,9 @@
 """The format errors of pipeline files: one base class, one subclass per kind of file."""
 
+from qcsa.errors import QcsaError
 
-class QcsaFormatError(ValueError):
+
+class QcsaFormatError(QcsaError, ValueError):
     """A file the pipeline reads does not follow its format; the message names the file."""
 
 

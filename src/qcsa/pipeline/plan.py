@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from qcsa.errors import QcsaError
 from qcsa.policies import (
     CATALOGUE,
     MAP_CLOSURES_FAMILY,
@@ -37,7 +38,7 @@ ROBUST_BACKEND_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-class PlanError(ValueError):
+class PlanError(QcsaError, ValueError):
     """A configuration whose plan names something that does not exist (the message names the config key)."""
 
 

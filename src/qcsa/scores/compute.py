@@ -178,3 +178,27 @@ def paths_score_file(
     null = np.isin(keys, null_keys, assume_unique=True)
     pairs = StoredPairs(n, keys, pair_scores, pair_yaw, null, int(h_max), tuple(int(d) for d in directions))
     return ScoreFile(name, seq, seq, exclusion, None, None, topm_idx, topm_score, topm_yaw, pairs)
+
+
+def sequence_score_file(
+    name: str,
+    seq: str,
+    descriptor: Descriptor,
+    descriptors: np.ndarray,
+    exclusion: int,
+    *,
+    m: int,
+    storage: str,
+    directions: list[int] | tuple[int, ...],
+    h_max: int,
+    null_pairs: int,
+    rng: np.random.Generator,
+    on_block: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+) -> ScoreFile:
+    """The within-sequence score file of descriptor ``name`` on ``seq`` in ``storage`` ("dense": the matrices, or
+    "paths": :func:`paths_score_file`); ``on_block(start, scores, yaw)`` sees every scored block in either."""
+    if storage == "paths":
+        return paths_score_file(name, seq, descriptor, descriptors, exclusion, m=m, directions=directions, h_max=h_max,
+                                null_pairs=null_pairs, rng=rng, on_block=on_block)  # fmt: skip
+    scores, yaw = score_matrix(descriptor, descriptors, exclusion, on_block=on_block)
+    return ScoreFile.from_matrix(name, seq, seq, exclusion, scores, yaw, m)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qcsa.errors import QcsaError
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
@@ -43,7 +44,7 @@ class ScoreFormatError(QcsaFormatError):
     """A score file does not follow its format; the message names the file."""
 
 
-class ScoreStorageError(ValueError):
+class ScoreStorageError(QcsaError, ValueError):
     """A reader asked a score file for something its storage does not keep; the message names the file and what
     to set instead."""
 

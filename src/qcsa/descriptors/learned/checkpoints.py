@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from qcsa.errors import QcsaError
+
 if TYPE_CHECKING:  # torch is imported where it is used: the Snakefile imports this module to resolve paths
     import torch
     from torch import nn
@@ -29,7 +31,7 @@ WRAPPER_KEYS = ("state_dict", "model_state_dict")
 TRAINING_KEY = "qcsa_training"
 
 
-class WeightsError(ValueError):
+class WeightsError(QcsaError, ValueError):
     """A checkpoint that cannot be read or does not match the network: names the file and the keys."""
 
 

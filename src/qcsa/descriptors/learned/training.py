@@ -49,13 +49,14 @@ import torch
 
 from qcsa.descriptors.learned.threads import one_torch_thread, worker_pool
 from qcsa.descriptors.learned.training_config import QuadrupletTraining, SmoothApTraining, TripletTraining
+from qcsa.errors import QcsaError
 from qcsa.progress import progress_bar
 
 if TYPE_CHECKING:  # the descriptor module imports this one
     from qcsa.descriptors.learned.descriptor import LearnedDescriptor
 
 
-class TrainingDataError(ValueError):
+class TrainingDataError(QcsaError, ValueError):
     """The training sequences cannot supply the batches the configuration asks for."""
 
 
@@ -227,7 +228,7 @@ class TrainingResult:
     stopped_early: bool
 
 
-class ResumeError(ValueError):
+class ResumeError(QcsaError, ValueError):
     """A resume checkpoint that belongs to another training setup."""
 
 
