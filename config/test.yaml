@@ -50,6 +50,8 @@ transfer:
     bridge03: {start_m: 5.0, length_m: 85.0, vehicles: 2, parked_vehicles: 0}
     bridge04: {start_m: 15.0, length_m: 70.0, vehicles: 3, parked_vehicles: 1}
 # MapClosures on 30-70 m routes: 5 m local maps give each route 6-14 maps (it compares a map only with maps at
-# least 4 earlier); the other two keys keep config.yaml's values.
+# least 4 earlier), and 0.15 m cells closures above the threshold in the small test world (one on t01, three on
+# t02; none at config.yaml's 0.2 m), so that its gate and factor rules have rows; the threshold is config.yaml's.
 map_closures:
   local_map_length_m: 5.0
+  density_map_resolution_m: 0.15

@@ -61,8 +61,10 @@ OpenCV thread, so the n-th draw of a run is the n-th of every run; the worker re
 it). With it, three runs on train02 gave the same bytes and 32,336 draws (47 RANSACs) each, and
 ``tests/test_map_closures.py`` runs the worker twice on the same maps and compares the bytes. OpenCV (static in
 the extension, 4.11) dispatches SIMD kernels by CPU up to AVX-512: they are held at AVX2 as torch's are
-(:data:`WORKER_ENVIRONMENT`), and the closures of train01-03 and of the test's maps are the same bytes with every
-kernel above the baseline switched off. The other parts are deterministic by construction: ORB on the density
+(:data:`WORKER_ENVIRONMENT`), and the closures of train01-03 (10 m maps at 0.15 m cells, and the configured 30 m
+at 0.2 m) and of the test's maps are the same bytes with every kernel above the baseline switched off, and with
+AVX-512 on. On the test configuration, rerunning every MapClosures job leaves every tracked table but runtime.tex
+byte-identical. The other parts are deterministic by construction: ORB on the density
 image, the Hamming tree (srrg_hbst, even splits), Eigen without runtime dispatch; the timings
 (``integration_ms``, ``closure_ms``) are the only fields that differ between runs, and no table prints them but
 the runtime table.
