@@ -33,6 +33,7 @@ report: "report/workflow.rst"
 
 # Shared paths, helpers and policy lists first, then one file per stage in pipeline order.
 include: "workflow/rules/common.smk"
+include: "workflow/rules/inputs.smk"
 include: "workflow/rules/data.smk"
 include: "workflow/rules/labels.smk"
 include: "workflow/rules/descriptors.smk"

@@ -151,13 +151,6 @@ rule seqslam_proposals:
         "../scripts/seqslam_proposals.py"
 
 
-def one_family_score_files_mem_mb(wildcards, input):
-    """mem_mb of a job that holds one family's within-sequence score files at a time (the first family's)."""
-    return resources.score_files_mem_mb(
-        SCORE_LAYOUT, [resources.keyframe_count(p) for p in input.scores[: len(SEQUENCES)]]
-    )
-
-
 rule seqslam_factors:
     """SeqSLAM loop factors of every descriptor: gate-passing matches ranked by SeqSLAM score, cut to QCSA's budget.
 

@@ -2,20 +2,10 @@
 # Simulated: ray-cast from the embedded world. Real data (source.kind kitti, mulran, helipr, rosbag):
 # odometry from the configured pose file or KISS-ICP on every scan, then keyframes and scans imported.
 
-# min_keyframes is in common.smk.
+# SOURCE and odometry_file are in inputs.smk, min_keyframes in common.smk.
 
 from qcsa.io.registry import source_manifest
-from qcsa.io.sources import parse_source, source_path, stream_settings
-
-SOURCE = config["source"]
-
-
-def odometry_file(wildcards):
-    """The odometry trajectory of a real-data sequence: the configured pose file or KISS-ICP's output."""
-    if SOURCE["odometry"]["kind"] == "kiss_icp":
-        return f"{RESULTS}/odometry/{wildcards.seq}.tum"
-    return str(source_path(parse_source(SOURCE), SOURCE["odometry"]["file"], wildcards.seq))
-
+from qcsa.io.sources import parse_source, stream_settings
 
 if SOURCE["kind"] == "simulated":
 

@@ -7,16 +7,6 @@
 # Needs common.smk (PLAN.proposal_policies, gate_cache_folder, GATE_SETTINGS).
 
 
-def gate_proposals(wildcards):
-    """Proposal tables of every policy for the job's descriptor (PLAN.proposal_policies)."""
-    return expand(f"{RESULTS}/proposals/{{policy}}/{wildcards.descriptor}.parquet", policy=PLAN.proposal_policies)
-
-
-def gate_cache_dir(wildcards):
-    """The gate job's cache folder, gate.cache_dir/<descriptor>/<seq> (None without a cache)."""
-    return gate_cache_folder(wildcards.descriptor, wildcards.seq)
-
-
 rule gate:
     """G-ICP registration of every proposed pair of one sequence not yet in the cache, and the gate table."""
     input:

@@ -2,48 +2,8 @@
 # and trains every learned family to early stopping on the held-out ones. Not an input of `all`. With
 # --configfile config/weights_outdoor.yaml: the outdoor protocol (bridge worlds, weights/outdoor/).
 
-from qcsa.descriptors.learned.training_config import training_setup
-
+# WEIGHTS_* and the weights_* functions are in inputs.smk.
 LEARNED_DESCRIPTORS = [name for name in DESCRIPTORS if is_learned(name)]
-WEIGHTS_TRAINING = VALIDATED_CONFIG.weights_training
-WEIGHTS_DIR = WEIGHTS_TRAINING.weights_dir
-# Its routes by the family of their world: library (simulate_weights_sequence) or bridge (outdoor,
-# simulate_weights_bridge_sequence); an overlay's null removes a route (config/weights_outdoor.yaml).
-WEIGHTS_LIBRARY_ROUTES = WEIGHTS_TRAINING.route_names("library")
-WEIGHTS_BRIDGE_ROUTES = WEIGHTS_TRAINING.route_names("bridge")
-WEIGHTS_SEQUENCES = f"{RESULTS}/weights_training/sequences"
-# Resumable training checkpoints (model, optimiser and RNG states) of train_weights_family.
-WEIGHTS_RESUME = f"{RESULTS}/weights_checkpoints"
-
-
-def any_of(names):
-    """A wildcard constraint matching exactly one of ``names``; none when the list is empty (an empty
-    alternation would match every name)."""
-    return "|".join(names) or "(?!)"
-
-
-def weights_world(wildcards):
-    """The world section of a weights-training route's world: simulation.world (library) or transfer.world
-    (bridge), with the world's seed and layout keys in place."""
-    world = WEIGHTS_TRAINING.sequences[wildcards.seq].world
-    bridge = config["transfer"]["world"] if TRANSFER_STUDY else None
-    return WEIGHTS_TRAINING.world_section(world, config["simulation"]["world"], bridge)
-
-
-def weights_route(wildcards):
-    """A weights-training route without its world: seed and length (library), a transfer.routes entry (bridge)."""
-    return WEIGHTS_TRAINING.sequences[wildcards.seq].model_dump(exclude={"world"})
-
-
-def weights_setup(wildcards):
-    """Everything a learned family's shipped checkpoint depends on (qcsa.descriptors.learned.train_weights)."""
-    return training_setup(VALIDATED_CONFIG, wildcards.descriptor).model_dump()
-
-
-def weights_command(wildcards):
-    """How to reproduce a checkpoint, for its card: the target and the config overlays of this run."""
-    overlays = "".join(f" --configfile {path}" for path in workflow.overwrite_configfiles)
-    return f"snakemake -j2{overlays} -- {WEIGHTS_DIR}/{wildcards.descriptor}.pt"
 
 
 rule simulate_weights_sequence:

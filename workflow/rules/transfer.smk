@@ -16,11 +16,6 @@ TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": PLAN.loosest_delta}
 TRANSFER_EVALUATION = config["transfer"]["evaluation"]
 
 
-def transfer_gate_cache_dir(wildcards):
-    """The transfer gate job's cache folder, gate.cache_dir/transfer/<descriptor>/<query>__<database>."""
-    return gate_cache_folder("transfer", wildcards.descriptor, f"{wildcards.query}__{wildcards.database}")
-
-
 rule transfer_descriptors:
     """One descriptor per keyframe of a transfer sequence: the library's extraction job and weights."""
     input:

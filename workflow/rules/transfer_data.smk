@@ -14,11 +14,6 @@ TRANSFER_PAIRS = PLAN.transfer.pairs
 TRANSFER_EVALUATIONS = PLAN.transfer.evaluations
 
 
-def transfer_anchors_file(query, database):
-    """Anchors and anchor-pair labels of the transfer evaluation of ``query`` against ``database``."""
-    return f"{TRANSFER}/anchors/{query}__{database}.npz"
-
-
 wildcard_constraints:
     tseq="|".join(TRANSFER_SEQUENCES),
     query="|".join(TRANSFER_SEQUENCES),

@@ -1,40 +1,9 @@
 # The worlds study, outside `all` (`snakemake -j2 worlds`): the claims table (claims.smk) on the world overlays
 # config/world_<name>.yaml, one row block per world after the default run's (qcsa.report.claims_worlds).
 # Include it after claims.smk. Each world is a nested Snakemake run of `claims_table` on its merged config
-# under results/world_<name>/, so its outputs never touch this run's.
+# under results/world_<name>/, so its outputs never touch this run's. world_config and world_settings: inputs.smk.
 
-import yaml
-
-from qcsa.pipeline.startup import resolve_repository_weights
-from qcsa.pipeline.worlds import WORLD_DESCRIPTIONS, WORLDS, pipeline_hash, world_run_config
-
-
-def world_config(name):
-    """The full configuration of study world ``name``: config/world_<name>.yaml merged onto config/config.yaml
-    (qcsa.pipeline.worlds.world_run_config; read when a job of that world is scheduled, so a broken overlay
-    stops only the study)."""
-    paths = [os.path.join(workflow.basedir, "config", f) for f in ("config.yaml", f"world_{name}.yaml")]
-    base, overlay = (resolve_repository_weights(yaml.safe_load(open(path)), workflow.basedir) for path in paths)
-    warn_world_overrides()
-    return world_run_config(base, overlay, name)
-
-
-@functools.cache
-def warn_world_overrides():
-    """Say once, when the worlds study is scheduled, which of this run's --configfile / --config keys the study
-    worlds do not see (each runs config/config.yaml and its own overlay only)."""
-    ignored = sorted(workflow.config_settings.overwrite_config)
-    if ignored:
-        print(
-            f"warning: the study worlds run config/config.yaml with their config/world_<name>.yaml only: this run's "
-            f"settings of {', '.join(ignored)} (--configfile, --config) apply to the default block alone",
-            file=sys.stderr,
-        )
-
-
-def world_settings(key):
-    """A config section per block of the worlds table: this run's (``default``) and each study world's."""
-    return lambda wildcards: {"default": config[key], **{name: world_config(name)[key] for name in WORLDS}}
+from qcsa.pipeline.worlds import WORLD_DESCRIPTIONS, WORLDS, pipeline_hash
 
 
 rule world_config:
