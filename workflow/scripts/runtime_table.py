@@ -7,8 +7,6 @@ import os
 for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[variable] = "1"
 
-import pandas as pd
-
 from qcsa.admission.map_closures import MapClosuresResult
 from qcsa.config import GateConfig, LabelsConfig, QcsaConfig, RuntimeConfig, validate_subset
 from qcsa.diagnostics.runtime import (
@@ -19,6 +17,7 @@ from qcsa.diagnostics.runtime import (
     runtime_rows,
     time_family_files,
 )  # fmt: skip
+from qcsa.io.files import read_csv
 from qcsa.io.sequence import read_keyframes
 from qcsa.report.runtime import map_closures_sentence, runtime_caption, write_runtime_table
 from qcsa.rule_inputs import keyed
@@ -30,9 +29,8 @@ inputs, params = snakemake.input, snakemake.params
 runtime, qcsa = RuntimeConfig.model_validate(params.runtime), validate_subset(QcsaConfig, params.qcsa)
 labels, gate = LabelsConfig.model_validate(params.labels), GateConfig.model_validate(params.gate)
 descriptors, sequences = params.descriptors, params.sequences
-timed = aliasing_heavy_sequence(pd.read_csv(inputs.dataset), sequences, runtime.sequence)
-keyframes = read_keyframes(keyed(inputs.keyframes, sequences)[timed.name])
-odometry = keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=float)
+timed = aliasing_heavy_sequence(read_csv(inputs.dataset, "dataset table CSV"), sequences, runtime.sequence)
+odometry = read_keyframes(keyed(inputs.keyframes, sequences)[timed.name])[["odo_x", "odo_y", "odo_z"]].to_numpy(float)
 per_sequence = {key: keyed(inputs[key], descriptors, sequences) for key in ("scores", "folds", "gate")}
 per_family = {key: keyed(inputs[key], descriptors) for key in ("top1_proposals", "top1_factors", "qcsa_factors")}
 machine = machine_description()
