@@ -50,8 +50,8 @@ import open3d as o3d  # noqa: E402
 import yaml  # noqa: E402
 
 from qcsa.config import GateConfig, LabelsConfig  # noqa: E402
-from qcsa.gate import passes_gate  # noqa: E402
 from qcsa.gate.registration import prepare_scan, register  # noqa: E402
+from qcsa.gate.table import passes_gate  # noqa: E402
 from qcsa.io.sequence import load_sequence, planar_poses  # noqa: E402
 from qcsa.labels import labels_from_keyframes  # noqa: E402
 from qcsa.poses import relative_pose_error, se2_relative, transform_to_se2  # noqa: E402

@@ -13,8 +13,8 @@ from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_pro
 from qcsa.admission.storage import TableFormatError
 from qcsa.admission.top1 import top1_proposals, top1_selection
 from qcsa.config import PgoConfig
-from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table
 from qcsa.gate.cache import cache_key, gate_requests, run_gate, scans_digest
+from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS, read_gate_table
 from qcsa.labels import ReferenceLabels
 from qcsa.metrics.counts import FactorCounts, MeasurementCheck, factor_counts, measurement_check, query_groups
 from qcsa.metrics.harm import HarmCounts

@@ -23,7 +23,7 @@ from qcsa.diagnostics.funnel import (
     qcsa_sequence_funnel,
     single_pair_sequence_funnel,
 )
-from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS
+from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS
 from qcsa.labels import ReferenceLabels
 from qcsa.scores.storage import ScoreFile
 

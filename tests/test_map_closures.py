@@ -18,7 +18,7 @@ from qcsa.admission import map_closures as mc
 from qcsa.admission import map_closures_factors as mcf
 from qcsa.admission.factors import FACTOR_COLUMNS
 from qcsa.config import DiagnosticsConfig, GateConfig, MapClosuresConfig
-from qcsa.gate import GATE_COLUMNS, TRANSFORM_COLUMNS
+from qcsa.gate.table import GATE_COLUMNS, TRANSFORM_COLUMNS
 from qcsa.io.scans import PointCloudWriter, open_scans
 from qcsa.io.sequence import keyframe_table
 from qcsa.labels import ReferenceLabels

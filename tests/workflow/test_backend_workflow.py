@@ -14,7 +14,7 @@ import yaml
 
 from qcsa.admission.factors import FactorSet
 from qcsa.admission.proposals import read_proposals
-from qcsa.gate import lookup, read_gate_table
+from qcsa.gate.table import lookup, read_gate_table
 from tests.conftest import ROOT
 from tests.workflow.conftest import copy_workdir, run_snakemake
 

@@ -5,8 +5,8 @@ from pathlib import Path
 
 from qcsa.admission.proposals import read_proposals
 from qcsa.config import GateConfig
-from qcsa.gate import write_gate_table
 from qcsa.gate.cache import cache_key, gate_requests, run_gate, scans_digest
+from qcsa.gate.table import write_gate_table
 from qcsa.io.sequence import load_sequence
 
 from script_logging import log_to_rule_log

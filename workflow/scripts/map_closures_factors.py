@@ -4,7 +4,7 @@ those the shared G-ICP gate passes, with the gate's measurement (map_closures_gi
 from qcsa.admission.map_closures import MapClosuresResult
 from qcsa.admission.map_closures_factors import map_closures_factor_set
 from qcsa.config import GateConfig
-from qcsa.gate import read_gate_table
+from qcsa.gate.table import read_gate_table
 from qcsa.io.sequence import read_keyframes
 from qcsa.labels import ReferenceLabels
 

@@ -2,7 +2,7 @@
 
 from qcsa.admission.proposals import read_proposals
 from qcsa.config import GateConfig
-from qcsa.gate import write_gate_table
+from qcsa.gate.table import write_gate_table
 from qcsa.transfer.gate import transfer_gate
 
 from script_logging import log_to_rule_log

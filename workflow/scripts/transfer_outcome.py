@@ -11,7 +11,7 @@ from qcsa.config import (
     TransferEvaluationConfig,
     validate_subset,
 )  # fmt: skip
-from qcsa.gate import read_gate_table
+from qcsa.gate.table import read_gate_table
 from qcsa.rule_inputs import keyed
 from qcsa.scores.storage import ScoreFile
 from qcsa.transfer.anchors import TransferAnchors

@@ -39,7 +39,7 @@ import pandas as pd
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
 from qcsa.admission.storage import TableFormatError, read_parquet, require_columns, write_parquet
 from qcsa.config import GateConfig
-from qcsa.gate import gate_transforms, lookup, passes_gate, read_gate_table
+from qcsa.gate.table import gate_transforms, lookup, passes_gate, read_gate_table
 from qcsa.io.sequence import planar_poses, read_keyframes
 from qcsa.labels import ReferenceLabels
 from qcsa.metrics.counts import factor_is_true, query_groups
