@@ -328,3 +328,156 @@ def test_the_worlds_study_names_the_overrides_its_worlds_ignore(tmp_path):
     assert quiet.returncode == 0 and "warning: the study worlds" not in quiet.stderr
     unrelated = dry_run(tmp_path, "--config", "qcsa={delta: 0.25}", "--", "all", test_overlay=False)
     assert unrelated.returncode == 0 and "warning: the study worlds" not in unrelated.stderr
+
+
+# ----------------------------------------------------------------------------- second campaign (docs/fault_campaign.md)
+
+
+def test_a_card_of_this_file_lacking_a_caption_key_is_named(released_file):
+    path, digest = released_file
+    card = {"file": {"sha256": digest}, "data": {"training": ["w1"]}, "steps": 4, "best_recall_at_1": 0.5}
+    path.with_suffix(".json").write_text(json.dumps(card))  # no best_step: the caption reads it
+    with pytest.raises(WeightsError, match=r"net\.json: .*'best_step'") as error:
+        card_mismatch(path, digest)  # the Snakemake start's check
+    assert "\n" not in str(error.value)
+    with pytest.raises(WeightsError, match=r"net\.json: .*'best_step'"):
+        load_strict(torch.nn.Linear(3, 2), path)
+
+
+def test_a_json_beside_a_checkpoint_that_is_no_weights_card_is_named(released_file):
+    path, digest = released_file
+    path.with_suffix(".json").write_text(json.dumps({"name": "net", "lr": 0.001}))
+    with pytest.raises(WeightsError, match=r"net\.json: not a weights card \(no file\.sha256"):
+        card_mismatch(path, digest)
+
+
+def test_a_checkpoint_that_is_no_torch_file_stops_the_start_naming_it(tmp_path, released_file):
+    from qcsa.pipeline.startup import weights_warnings
+
+    path, _ = released_file
+    assert weights_warnings([str(path)]) == []
+    (tmp_path / "junk.pt").write_bytes(bytes(range(256)) * 8)
+    (tmp_path / "cut.pt").write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # an interrupted download
+    for name in ("junk.pt", "cut.pt"):
+        with pytest.raises(WeightsError, match=rf"{name}: not a torch checkpoint \("):
+            weights_warnings([str(tmp_path / name)])
+
+
+@pytest.mark.parametrize("cut", ["mid_line", "empty", "ragged"])
+def test_a_truncated_table_csv_is_named_not_read_as_fewer_rows(tmp_path, cut):
+    import pandas as pd
+
+    from qcsa.io.errors import QcsaFormatError
+    from qcsa.report.claims import read_table_csvs
+
+    table = pd.DataFrame({"descriptor": ["sc", "Aggregate"], "policy": ["qcsa", "top1"], "edges": [1, 486]})
+    path = tmp_path / "lib_sparse.csv"
+    table.to_csv(path, index=False)
+    pd.testing.assert_frame_equal(read_table_csvs({"lib_sparse": path})["lib_sparse"], table)
+    text = path.read_text()
+    path.write_text({"mid_line": text[:-3], "empty": "", "ragged": text.replace("sc,qcsa,1", "sc,qcsa")}[cut])
+    with pytest.raises(QcsaFormatError, match=r"lib_sparse\.csv: not a complete CSV table \(") as error:
+        read_table_csvs({"lib_sparse": path})  # the claims would read the cut rows as absent: n.a., exit 0
+    assert "\n" not in str(error.value)
+
+
+def test_truncated_run_and_attribution_csvs_are_named(tmp_path):
+    from qcsa.diagnostics.ate_attribution import read_attribution
+    from qcsa.io.errors import QcsaFormatError
+    from qcsa.pgo.robust_backends import read_run
+
+    for name, read in (("run.csv", read_run), ("attribution.csv", lambda p: read_attribution(p, [1]))):
+        (tmp_path / name).write_text("seq,descriptor,policy\nt01,sc,qcs")  # cut inside its last line
+        with pytest.raises(QcsaFormatError, match=rf"{name}: not a complete CSV table"):
+            read(tmp_path / name)
+
+
+@pytest.mark.parametrize("store", ["ranges.npy", "beams.npz", "points.npy", "offsets.npy"])
+def test_a_truncated_scan_store_is_named(tmp_path, store):
+    import numpy as np
+
+    from qcsa.io.errors import SequenceFormatError
+    from qcsa.io.scans import PointCloudWriter, RangeImageWriter, open_scans
+
+    if store in ("ranges.npy", "beams.npz"):
+        writer = RangeImageWriter(tmp_path / "scans", 3, np.linspace(-0.3, 0.3, 8), np.linspace(-3, 3, 16))
+        for k in range(3):
+            writer.write(k, np.full((8, 16), 5.0))
+    else:
+        writer = PointCloudWriter(tmp_path / "scans")
+        for k in range(3):
+            writer.append(np.full((10, 3), float(k)))
+    writer.close()
+    assert len(open_scans(tmp_path / "scans")) == 3
+    path = tmp_path / "scans" / store
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # an interrupted copy
+    with pytest.raises(SequenceFormatError, match=rf"scans/{store.replace('.', '[.]')}: not a readable scan store "):
+        open_scans(tmp_path / "scans")
+
+
+def test_a_transfer_evaluation_listed_twice_is_a_config_error(default_config):
+    from qcsa.config import ConfigError, validate_config
+
+    default_config["transfer"]["pairs"] = [["bridge01", "bridge02"], ["bridge03", "bridge04"], ["bridge01", "bridge02"]]
+    with pytest.raises(ConfigError, match=r"config key 'transfer': .*pairs: \[bridge01, bridge02\] is listed twice"):
+        validate_config(default_config)  # Snakemake said "Duplicate output file pattern in rule transfer_outcome"
+
+
+@pytest.mark.parametrize("args", ["--configfile config/test.yaml", "--config dataset=no_run_here"])
+def test_make_report_before_a_run_hints_a_command_snakemake_parses(args):
+    from snakemake.cli import get_argument_parser
+
+    result = make("report", f"SNAKEMAKE_ARGS={args}", "DATASET=no_run_here")
+    hint = result.stderr.split("(or ", 1)[1].split(") first", 1)[0]
+    parsed = get_argument_parser().parse_args(hint.split()[1:])
+    assert list(parsed.targets) == ["all"], hint  # not read as a config file or a config entry
+
+
+def test_make_slurm_without_the_plugin_says_what_to_install():
+    import importlib.util
+
+    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None:
+        pytest.skip("the SLURM plugin is installed: make slurm would submit jobs")
+    result = make("slurm")
+    assert result.returncode != 0 and "usage:" not in result.stderr + result.stdout
+    assert "make slurm: the SLURM executor plugin is not installed; run .venv/bin/pip install -e '.[slurm]'" in (
+        result.stderr)  # fmt: skip
+
+
+def test_a_broken_world_overlay_is_named_with_its_key():
+    import yaml
+
+    from qcsa.config import ConfigError
+    from qcsa.pipeline.worlds import world_run_config
+
+    base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    overlay = yaml.safe_load((ROOT / "config" / "world_label_reverse.yaml").read_text())
+    overlay["labels"]["loop_max_rotation_deg"] = -5
+    with pytest.raises(ConfigError) as error:
+        world_run_config(base, overlay, "label_reverse")
+    assert str(error.value) == ("config/world_label_reverse.yaml (on config/config.yaml): config key "
+                                "'labels.loop_max_rotation_deg': Input should be greater than 0 (got -5)")  # fmt: skip
+
+
+@pytest.mark.workflow
+def test_one_evaluation_sequence_is_named_at_the_start(tmp_path):
+    result = dry_run(tmp_path, "--config", "sequences=[t01]", "--", "all")
+    assert result.returncode == 0, result.stderr[-2000:]  # the stages before the calibration can run
+    assert ("warning: config key 'sequences' lists one evaluation sequence (t01): the leave-one-sequence-out "
+            "calibration needs at least two") in result.stderr  # fmt: skip
+
+
+def test_calibration_maps_without_llr_evidence_are_summed_up_for_the_console():
+    from qcsa.calibration import no_evidence_summary
+
+    warnings = {
+        "h5-11 fold t01": ("hard-negative map: f+: 1 scores, fewer than 10: no LLR evidence",
+                           "generic map: f+: 1 scores, fewer than 10: no LLR evidence"),
+        "h5-11 fold t02": ("hard-negative map: KDE bandwidth 0.01 below the floor 0.02; fitted with the floor",),
+    }  # fmt: skip
+    assert no_evidence_summary(warnings) == (
+        "2 LLR maps without evidence (h5-11 fold t01: hard-negative map: f+: 1 scores, fewer than 10; ...): QCSA "
+        "admits nothing where a fold's hard-negative map has none (too few reference loops in its calibration "
+        "sequences)"
+    )
+    assert no_evidence_summary({"h5-11 fold t02": warnings["h5-11 fold t02"]}) is None

@@ -268,3 +268,55 @@ def test_a_config_error_prints_one_message_without_traceback_lines(tmp_path):
     assert result.returncode == 1
     assert "config key 'qcsa.delta': Input should be less than 1 (got '2')" in result.stderr
     assert 'File "' not in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("fault", ["file_in_the_way", "read_only"])
+def test_an_unusable_gate_cache_folder_is_named_and_the_gate_runs_without_it(tmp_path, monkeypatch, fault):
+    import builtins
+
+    config = gate_config("small_gicp")
+    world = library_scene()
+    scans = ListScans([scan_at(world, np.array([8.0 + 0.2 * k, 0.05 * k, 0.1 * k]), k) for k in range(3)])
+    pairs, yaws = np.array([[1, 0], [2, 0]]), np.zeros(2)
+    fresh = run_gate(None, scans, pairs, yaws, config, progress=False)
+    cache = tmp_path / "gate_cache" / "sc" / "lib01" / "key.parquet"
+    if fault == "file_in_the_way":  # gate.cache_dir names a file
+        (tmp_path / "gate_cache").write_text("not a folder")
+    else:  # a read-only mount (root ignores permission bits, so open() says it)
+        real_open = builtins.open
+
+        def read_only(file, mode="r", *args, **kwargs):
+            if str(file).startswith(str(tmp_path)) and any(m in mode for m in "wax+"):
+                raise OSError(30, "Read-only file system", str(file))
+            return real_open(file, mode, *args, **kwargs)
+
+        monkeypatch.setattr(builtins, "open", read_only)
+        cache.parent.mkdir(parents=True)
+    run = run_gate(cache, scans, pairs, yaws, config, progress=False)
+    assert run.cache_problem.startswith(f"gate.cache_dir: cannot keep registrations in {cache.parent} (")
+    assert run.cache_problem.endswith("registered without the cache (same results, nothing kept for later runs)")
+    columns = [c for c in run.table.columns if c != "runtime_ms"]
+    pd.testing.assert_frame_equal(run.table[columns], fresh.table[columns])
+    assert run_gate(None, scans, pairs, yaws, config, progress=False).cache_problem is None
+
+
+def test_kiss_icp_odometry_checks_the_reference_before_the_scans(tmp_path):
+    from qcsa.io.mulran import MulranReader
+    from qcsa.io.stream import kiss_icp_trajectory
+    from tests.test_io_mulran import EXTRINSIC, write_mulran_sequence
+
+    write_mulran_sequence(tmp_path / "KAIST01", 0.013 + 0.1 * np.arange(10), 0.05 * np.arange(1, 21),
+                          scene_points(500, seed=3))  # fmt: skip
+    (tmp_path / "KAIST01" / "global_pose.csv").unlink()  # the import needs it, KISS-ICP does not
+
+    class CountingReader(MulranReader):
+        loaded = 0
+
+        def raw_scans(self, indices):
+            CountingReader.loaded += len(indices)
+            return super().raw_scans(indices)
+
+    reader = CountingReader(tmp_path / "KAIST01", EXTRINSIC, None, 0.01, 0.0)
+    with pytest.raises(SequenceFormatError, match=r"KAIST01/global_pose\.csv: file not found"):
+        kiss_icp_trajectory(reader, 0.5, 50.0, 0.1, 1)  # on a real sequence: hours of odometry, then this error
+    assert CountingReader.loaded == 0

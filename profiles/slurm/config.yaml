@@ -1,4 +1,4 @@
-# SLURM: snakemake --profile profiles/slurm all   (needs pip install -e '.[slurm]'; docs/cluster.md)
+# SLURM: snakemake --profile profiles/slurm all   (needs pip install -e '.[slurm]'; make slurm checks it; docs/cluster.md)
 # Every job is one sbatch submission with its rule's threads, mem_mb and runtime (minutes); the rules declare
 # them from the measured benchmarks. Override one rule with set-resources below or on the command line, e.g.
 #   --set-resources score_matrix:mem_mb=16000 --set-resources gate:runtime=120

@@ -37,6 +37,7 @@ the library calibration the fixed-transfer evaluation carries over.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -405,6 +406,21 @@ def fold_summary(fold: FoldCalibration, gamma: float) -> str:
     )
 
 
+NO_EVIDENCE = ": no LLR evidence"
+
+
+def no_evidence_summary(warnings: Mapping[str, Sequence[str]]) -> str | None:
+    """One console line on the LLR maps a calibration job fitted without evidence (``warnings``: each fold's
+    label, e.g. "h5-11 fold t01", to its warnings), or None when every map had its samples."""
+    found = [f"{label}: {warning.removesuffix(NO_EVIDENCE)}" for label, fold_warnings in warnings.items()
+             for warning in fold_warnings if warning.endswith(NO_EVIDENCE)]  # fmt: skip
+    if not found:
+        return None
+    return (f"{len(found)} LLR maps without evidence ({found[0]}{'; ...' if len(found) > 1 else ''}): QCSA admits "
+            "nothing where a fold's hard-negative map has none (too few reference loops in its calibration "
+            "sequences)")  # fmt: skip
+
+
 def segment_statistics(sequence: CalibrationSequence, llr_map: LlrMap) -> tuple[np.ndarray, np.ndarray]:
     """(hard-negative query maxima, hard-negative pair statistics) of one calibration sequence under a map."""
     pair_llr = llr_map(pair_values(sequence.paths, sequence.score_file.values))
@@ -436,7 +452,7 @@ def fit_fold_maps(
     """QCSA's map (f+ vs f_HN) and Stage 1's (f+ vs the generic null) on the pooled samples of the named
     sequences (``samples`` maps each to its (f+, f_HN, generic null) scores, :func:`calibration_samples`)."""
     if not calibration_seqs:
-        raise ValueError("no calibration sequences (LOSO needs at least two sequences)")
+        raise ValueError("no calibration sequences (LOSO needs at least two in config key 'sequences')")
     pooled = (np.concatenate([samples[name][k] for name in calibration_seqs]) for k in range(3))
     positive, hard_negative, generic = pooled
     fit = dict(
@@ -457,7 +473,7 @@ def calibrate_fold(
     if test_seq in names:
         raise ValueError(f"fold {test_seq}: the test sequence must not calibrate itself")
     if not calibration:
-        raise ValueError(f"fold {test_seq}: no calibration sequences (LOSO needs at least two sequences)")
+        raise ValueError(f"fold {test_seq}: no calibration sequences (LOSO needs two in config key 'sequences')")
     if names != maps.calibration_seqs:
         raise ValueError(f"fold {test_seq}: the maps were fitted on {maps.calibration_seqs}, not on {names}")
     maxima, statistics = [], []

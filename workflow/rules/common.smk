@@ -15,6 +15,7 @@ from qcsa.pipeline import resources
 from qcsa.pipeline.plan import PlanError, experiment_plan
 from qcsa.pipeline.startup import (
     check_counted_files,
+    config_warnings,
     paper_tables_dir,
     parsed_nulls,
     resolve_repository_weights,
@@ -180,7 +181,7 @@ def gate_mem_mb(wildcards, input):
 # A configured checkpoint's card (weights/<family>.json) and every file the resource functions count, where it
 # exists: an unreadable one stops the run with one line naming it; a card of another file is a warning.
 try:
-    for warning in weights_warnings(filter(None, map(configured_weights, DESCRIPTORS))):
+    for warning in weights_warnings(filter(None, map(configured_weights, DESCRIPTORS))) + config_warnings(config):
         print(warning, file=sys.stderr)
     check_counted_files(
         [

@@ -103,7 +103,10 @@ def world_config(name):
     paths = [os.path.join(workflow.basedir, "config", f) for f in ("config.yaml", f"world_{name}.yaml")]
     base, overlay = (resolve_repository_weights(yaml.safe_load(open(path)), workflow.basedir) for path in paths)
     warn_world_overrides()
-    return world_run_config(base, overlay, name)
+    try:
+        return world_run_config(base, overlay, name)
+    except ValueError as error:  # ConfigError too: one line naming the overlay, not a wrapped traceback
+        stop(error)
 
 
 @functools.cache

@@ -1,11 +1,12 @@
 """LOSO calibration of one descriptor: a fold file per evaluation sequence at every horizon, and the
 calibration fitted on all of them at the main horizon (the one Table VI carries over)."""
 
+import sys
 from itertools import product
 
 import numpy as np
 
-from qcsa.calibration import calibrate_loso, fold_summary
+from qcsa.calibration import calibrate_loso, fold_summary, no_evidence_summary
 from qcsa.config import LabelsConfig, LlrTestConfig, QcsaConfig, validate_subset
 from qcsa.labels import ReferenceLabels
 from qcsa.scores.storage import ScoreFile
@@ -38,3 +39,6 @@ for warning in main.warnings:
     log.warning("%s all sequences: %s", params.main_horizon, warning)
 log.info("%s %s", params.main_horizon, fold_summary(main, llr_tests.pair_quantile_gamma))
 main.save(snakemake.output.library)
+summary = no_evidence_summary({f"{h} fold {seq}": folds[h, seq].warnings for h, seq in outputs})
+if summary:  # on the console too: the tables of such a run hold no QCSA factor
+    print(f"WARNING calibration[{snakemake.wildcards.descriptor}]: {summary}", file=sys.__stderr__, flush=True)

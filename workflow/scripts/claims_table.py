@@ -10,6 +10,7 @@ from qcsa.report.claims import (
     claims_caption,
     grouped_by_table,
     map_closures_findings,
+    read_table_csvs,
     robust_backend_findings,
     write_claims,
 )  # fmt: skip
@@ -20,7 +21,7 @@ log = log_to_rule_log(snakemake)
 params = snakemake.params
 qcsa = QcsaConfig.model_validate(params.qcsa)
 # Inputs are named after the tables (qcsa.report.claims.TABLE_SOURCES); tables not built are absent.
-tables = {name: pd.read_csv(path) for name, path in snakemake.input.items()}
+tables = read_table_csvs(snakemake.input)
 log.info("tables: %s", ", ".join(tables))
 rows = claim_rows(tables, grouped_by_table(CLAIMS + FINDINGS + robust_backend_findings() + map_closures_findings()))
 with pd.option_context("display.width", 250, "display.max_columns", None, "display.max_colwidth", 60):

@@ -1,8 +1,7 @@
 """The claims of the default run and of each study world (LaTeX + CSV), one row block per world."""
 
-import pandas as pd
-
 from qcsa.config import SweepsConfig
+from qcsa.io.files import read_csv
 from qcsa.report.claims_worlds import claims_worlds_caption, holds_counts, world_blocks, write_claims_worlds
 
 from script_logging import log_to_rule_log
@@ -13,7 +12,7 @@ sweeps = {block: SweepsConfig.model_validate(section).model_dump() for block, se
 
 
 def claims(path):
-    return pd.read_csv(path, keep_default_na=False)
+    return read_csv(path, "claims CSV", keep_default_na=False)
 
 
 blocks = {"default": (params.dataset, claims(snakemake.input.default))}

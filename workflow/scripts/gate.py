@@ -1,6 +1,7 @@
 """The G-ICP gate of one (descriptor, sequence): register the union of all proposals through the cache."""
 
 import signal
+import sys
 from pathlib import Path
 
 from qcsa.admission.proposals import read_proposals
@@ -41,4 +42,6 @@ log.info(
 if len(run.table):
     runtime = run.table["runtime_ms"]
     log.info("G-ICP per pair: median %.1f ms, p95 %.1f ms", runtime.median(), runtime.quantile(0.95))
+if run.cache_problem:  # on the console too: the run works, but a later one registers every pair again
+    print(f"WARNING {snakemake.rule}[{', '.join(snakemake.wildcards)}]: {run.cache_problem}", file=sys.__stderr__)
 write_gate_table(run.table, snakemake.output[0])

@@ -10,11 +10,10 @@ for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from pathlib import Path
 
-import pandas as pd
-
 from qcsa.admission.proposals import read_proposals
 from qcsa.config import GateConfig, RuntimeConfig, validate_subset
 from qcsa.diagnostics.runtime import aliasing_heavy_sequence, time_gate_requests, write_gate_timing
+from qcsa.io.files import read_csv
 from qcsa.io.sequence import load_sequence
 from qcsa.rule_inputs import keyed
 
@@ -23,7 +22,7 @@ from script_logging import log_to_rule_log
 log = log_to_rule_log(snakemake)
 inputs, params = snakemake.input, snakemake.params
 runtime, gate = validate_subset(RuntimeConfig, params.runtime), GateConfig.model_validate(params.gate)
-timed = aliasing_heavy_sequence(pd.read_csv(inputs.dataset), params.sequences, runtime.sequence)
+timed = aliasing_heavy_sequence(read_csv(inputs.dataset, "dataset table CSV"), params.sequences, runtime.sequence)
 scans = load_sequence(Path(keyed(inputs.keyframes, params.sequences)[timed.name]).parent).scans
 top1, qcsa = keyed(inputs.top1_proposals, params.descriptors), keyed(inputs.qcsa_proposals, params.descriptors)
 tables = {}

@@ -1,5 +1,7 @@
 """The G-ICP gate of one transfer evaluation and family: QCSA's cross-sequence requests through the cache."""
 
+import sys
+
 from qcsa.admission.proposals import read_proposals
 from qcsa.config import GateConfig
 from qcsa.gate.table import write_gate_table
@@ -18,4 +20,6 @@ log.info(
     "gate counter: requested %d, newly registered %d, reused %d, stale dropped %d, cache size %d",
     run.n_requested, run.n_registered, run.n_reused, run.n_stale, run.cache_size,
 )  # fmt: skip
+if run.cache_problem:  # on the console too: the run works, but a later one registers every pair again
+    print(f"WARNING {snakemake.rule}[{', '.join(snakemake.wildcards)}]: {run.cache_problem}", file=sys.__stderr__)
 write_gate_table(run.table, snakemake.output[0])

@@ -108,6 +108,9 @@ class TransferConfig(Section):
                 raise ValueError(f"pairs: {unknown} are not transfer {what} ({sorted(self.sequence_names)})")
             if query == database:
                 raise ValueError(f"pairs: [{query}, {database}] pairs a sequence with itself")
+        if len({tuple(pair) for pair in self.pairs}) != len(self.pairs):
+            twice = next(pair for i, pair in enumerate(self.pairs) if pair in self.pairs[:i])
+            raise ValueError(f"pairs: [{', '.join(twice)}] is listed twice (one evaluation each)")
         return self
 
     def _routes_on_the_bridge(self) -> None:

@@ -32,6 +32,7 @@ import pandas as pd
 
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
 from qcsa.io.atomic import atomic_write
+from qcsa.io.files import read_csv
 from qcsa.metrics.factor_quality import harmful
 from qcsa.metrics.harm import HarmCounts, harm_counts
 from qcsa.metrics.trajectory import ate_xy_rmse
@@ -183,7 +184,8 @@ def read_attribution(path: str | Path, removal_counts: list[int]) -> pd.DataFram
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: ATE attribution file not found")
-    table = pd.read_csv(path, keep_default_na=False, na_values=[""], dtype={"seq": str, "worst_factors": str})
+    table = read_csv(path, "ATE attribution file", keep_default_na=False, na_values=[""],
+                     dtype={"seq": str, "worst_factors": str})  # fmt: skip
     missing = [column for column in attribution_columns(removal_counts) if column not in table.columns]
     if missing:
         raise ValueError(f"{path}: missing columns {missing} (removal counts {removal_counts})")

@@ -191,6 +191,20 @@ class GateRun:
     n_reused: int  # requested pairs found in the cache
     n_stale: int  # cached pairs dropped because their initial yaw changed
     cache_size: int  # pairs in the cache after the job
+    cache_problem: str | None = None  # why the cache folder could not be used (the pairs were registered without it)
+
+
+def cache_problem(path: Path) -> str | None:
+    """Why registrations cannot be kept at cache file ``path`` (its folder cannot be made, or a lock file cannot be
+    written there: a file in its place, a read-only mount), or None."""
+    try:
+        with _locked(path):
+            pass
+    except OSError as error:
+        reason = error.strerror or str(error)
+        return (f"gate.cache_dir: cannot keep registrations in {path.parent} ({reason}); every requested pair is "
+                "registered without the cache (same results, nothing kept for later runs)")  # fmt: skip
+    return None
 
 
 def run_gate(
@@ -206,11 +220,16 @@ def run_gate(
     """Register the requested pairs not yet in the cache at ``cache_path``, update it, return the requested rows.
 
     ``pairs`` (M, 2) must be unique, as :func:`gate_requests` returns them, with (M,) initial yaws. With
-    ``cache_path`` None there is no cache: every requested pair is registered and nothing is kept.
+    ``cache_path`` None there is no cache: every requested pair is registered and nothing is kept; so too, with a
+    warning (``GateRun.cache_problem``), when the cache's folder cannot be written (:func:`cache_problem`).
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if len(np.unique(pairs, axis=0)) != len(pairs):
         raise ValueError("the requested pairs must be unique")
+    problem = None if cache_path is None else cache_problem(Path(cache_path))
+    if problem is not None:
+        log.warning("%s", problem)
+        cache_path = None
     existing = None if cache_path is None else read_cache(Path(cache_path))
     if existing is not None and len(_same_settings(existing, config)) != len(existing):
         found = existing[list(SETTING_COLUMNS)].drop_duplicates().to_dict("records")
@@ -236,4 +255,4 @@ def run_gate(
     if cache_path is not None:
         table = store_cache(Path(cache_path), table, config)
     requested_rows = lookup(table, pairs).sort_values(["q", "t"], ignore_index=True)
-    return GateRun(requested_rows, len(pairs), n_registered, len(pairs) - n_registered, n_stale, len(table))
+    return GateRun(requested_rows, len(pairs), n_registered, len(pairs) - n_registered, n_stale, len(table), problem)

@@ -1,13 +1,15 @@
 """Reading pipeline files (parquet tables, npz archives) with errors that name the file.
 
-Every reader of a pipeline file goes through :func:`read_parquet` or
-:func:`read_npz`; ``error`` is the format error of that kind of file (a
+Every reader of a pipeline file goes through :func:`read_parquet`,
+:func:`read_npz` or :func:`read_csv`; ``error`` is the format error of that kind of file (a
 subclass of :class:`~qcsa.io.errors.QcsaFormatError`), so callers catch the
 kind they expect and every message starts with the path.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -81,3 +83,21 @@ def read_npz(
     if missing:
         raise error(f"{path}: missing keys {missing} (expected {list(keys)})")
     return arrays
+
+
+def read_csv(
+    path: str | Path, what: str, error: type[QcsaFormatError] = QcsaFormatError, **options: Any
+) -> pd.DataFrame:
+    """A tidy CSV table the pipeline wrote (``pandas.read_csv`` ``options``), checked whole first: a file that is
+    empty, whose last line has no line end or whose rows have another field count than the header (a truncated or
+    half-copied file) raises ``error`` naming it, where pandas would read the rows left as the whole table."""
+    path = Path(path)
+    _require_file(path, what, error)
+    text = path.read_text(encoding="utf-8", errors="replace")
+    rows = list(csv.reader(io.StringIO(text)))
+    widths = {len(row) for row in rows}
+    if not text.endswith("\n") or len(widths) != 1:
+        problem = ("empty" if not text else "its last line has no line end" if not text.endswith("\n")
+                   else f"rows of {sorted(widths)} fields")  # fmt: skip
+        raise error(f"{path}: not a complete CSV table ({problem}); {REBUILD_HINT}")
+    return pd.read_csv(io.StringIO(text), **options)

@@ -29,8 +29,20 @@ import numpy as np
 
 from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import SequenceFormatError
+from qcsa.io.files import REBUILD_HINT
 
 MILLIMETRE = 1e-3
+
+
+def _load(path: Path, mmap_mode: str | None = None):
+    """``np.load`` of a scan store file (no pickles); SequenceFormatError naming it when it cannot be read (a
+    truncated copy: numpy and zipfile name no file)."""
+    try:
+        return np.load(path, mmap_mode=mmap_mode, allow_pickle=False)
+    except FileNotFoundError:
+        raise SequenceFormatError(f"{path}: scan store file not found") from None
+    except Exception as exc:  # numpy and zipfile raise several types for unreadable files
+        raise SequenceFormatError(f"{path}: not a readable scan store file ({exc}); {REBUILD_HINT}") from None
 
 
 def beam_directions(elevation: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
@@ -91,14 +103,18 @@ class RangeImageScans(ScanStore):
     def __init__(self, folder: Path):
         super().__init__(folder)
         ranges_path, beams_path = folder / "ranges.npy", folder / "beams.npz"
-        self.ranges = np.load(ranges_path, mmap_mode="r")
+        self.ranges = _load(ranges_path, mmap_mode="r")
         if self.ranges.ndim != 3 or self.ranges.dtype != np.uint16:
             raise SequenceFormatError(
                 f"{ranges_path}: expected uint16 (N, H, W), got {self.ranges.dtype} {self.ranges.shape}"
             )
-        with np.load(beams_path) as beams:
-            self.elevation = np.asarray(beams["elevation"], dtype=np.float64)
-            self.azimuth = np.asarray(beams["azimuth"], dtype=np.float64)
+        with _load(beams_path) as beams:
+            try:
+                self.elevation = np.asarray(beams["elevation"], dtype=np.float64)
+                self.azimuth = np.asarray(beams["azimuth"], dtype=np.float64)
+            except Exception as exc:  # a missing key, or a member cut short
+                message = f"{beams_path}: not a readable scan store file ({exc}); {REBUILD_HINT}"
+                raise SequenceFormatError(message) from None
         _, height, width = self.ranges.shape
         if self.elevation.shape != (height,) or self.azimuth.shape != (width,):
             raise SequenceFormatError(
@@ -126,8 +142,8 @@ class PointCloudScans(ScanStore):
     def __init__(self, folder: Path):
         super().__init__(folder)
         points_path, offsets_path = folder / "points.npy", folder / "offsets.npy"
-        self.points = np.load(points_path, mmap_mode="r")
-        self.offsets = np.load(offsets_path)
+        self.points = _load(points_path, mmap_mode="r")
+        self.offsets = _load(offsets_path)
         if self.points.ndim != 2 or self.points.shape[1] not in (3, 4) or self.points.dtype != np.float32:
             raise SequenceFormatError(
                 f"{points_path}: expected float32 (total, 3|4), got {self.points.dtype} {self.points.shape}"

@@ -210,8 +210,10 @@ def kiss_icp_trajectory(
     ``voxel_size_m`` is KISS-ICP's map voxel, ``max_range_m``/``min_range_m`` its range
     filter, metres; registration uses ``threads`` threads. Returns the sensor poses at the
     stamps of the readable scans (unreadable scan files are skipped with a warning in the log,
-    as the import skips them).
+    as the import skips them). The reference is read first: the import after it needs one, and a missing or
+    malformed reference file must stop the run before the odometry of every scan, not after it.
     """
+    reader.reference()
     from kiss_icp.config import load_config  # imported here: only this rule needs KISS-ICP
     from kiss_icp.kiss_icp import KissICP
 

@@ -47,6 +47,7 @@ import pandas as pd
 from qcsa.admission.factors import FactorSet
 from qcsa.config import DiagnosticsConfig, PgoConfig, RobustBackendsConfig
 from qcsa.io.atomic import atomic_write
+from qcsa.io.files import read_csv
 from qcsa.io.sequence import planar_poses
 from qcsa.metrics.factor_quality import harmful
 from qcsa.metrics.trajectory import ate_xy_rmse, max_xy_error
@@ -258,7 +259,7 @@ def write_run(table: pd.DataFrame, path: str | Path) -> None:
 
 def read_run(path: str | Path) -> pd.DataFrame:
     """Read a run file written by :func:`write_run`; a missing column raises ValueError naming the file."""
-    table = pd.read_csv(path, dtype={"seq": str, "descriptor": str})
+    table = read_csv(path, "robust back-end run file", dtype={"seq": str, "descriptor": str})
     missing = [column for column in RUN_COLUMNS if column not in table.columns]
     if missing:
         raise ValueError(f"{path}: missing columns {missing}")

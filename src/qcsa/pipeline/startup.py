@@ -13,7 +13,13 @@ from typing import Any
 
 import yaml
 
-from qcsa.descriptors.learned.checkpoints import card_mismatch, file_sha256, read_card, resolve_weights_path
+from qcsa.descriptors.learned.checkpoints import (
+    card_mismatch,
+    check_checkpoint_container,
+    file_sha256,
+    read_card,
+    resolve_weights_path,
+)
 from qcsa.pipeline.resources import keyframe_count
 
 _NULLS = ("null", "Null", "NULL", "~")
@@ -52,13 +58,25 @@ def paper_tables_dir(config: dict, overridden_keys: Iterable[str], root: str | P
 
 def weights_warnings(weights_files: Iterable[str]) -> list[str]:
     """One warning per configured checkpoint whose card (weights/<family>.json) describes another file (the tables
-    caption it "modified"). An unreadable card raises WeightsError naming it."""
+    caption it "modified"). A file that is no torch checkpoint, an unreadable card or one without the keys its
+    caption reads raises WeightsError naming it."""
     warnings = []
     for weights in weights_files:
+        check_checkpoint_container(weights)
         mismatch = read_card(weights) and card_mismatch(weights, file_sha256(weights))
         if mismatch:
             warnings.append(f"warning: {weights}: {mismatch}, not this file's; its tables caption it 'modified'")
     return warnings
+
+
+def config_warnings(config: dict) -> list[str]:
+    """Warnings about a valid configuration that cannot run every stage: one evaluation sequence leaves the
+    leave-one-sequence-out calibration without calibration sequences (the stages before it still run)."""
+    if len(config["sequences"]) < 2:
+        return [f"warning: config key 'sequences' lists one evaluation sequence ({config['sequences'][0]}): the "
+                "leave-one-sequence-out calibration needs at least two, so no stage from the calibration on can "
+                "run (data, labels, descriptors and scores can)"]  # fmt: skip
+    return []
 
 
 def check_counted_files(paths: Iterable[str]) -> None:

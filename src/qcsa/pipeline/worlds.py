@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from qcsa.config import validate_config
+from qcsa.config import ConfigError, validate_config
 
 #: The study worlds and what each one is (the claims_worlds caption's words).
 WORLDS = {
@@ -49,13 +49,18 @@ def world_run_config(base: Mapping[str, Any], overlay: Mapping[str, Any], name: 
 
     The world must write under its own folders, ``dataset: world_<name>`` and ``paper_tables_dir:
     results/world_<name>/paper_tables``, so it never touches the default run's results or tracked tables.
-    Raises ValueError for other names and :class:`qcsa.config.ConfigError` for an invalid merged config.
+    Raises ValueError for other names and :class:`qcsa.config.ConfigError` for an invalid merged config, one line
+    naming the overlay ``config/world_<name>.yaml`` and the keys.
     """
     merged = merge_overlay(base, overlay)
     dataset, tables = f"world_{name}", f"results/world_{name}/paper_tables"
     if merged.get("dataset") != dataset or merged.get("paper_tables_dir") != tables:
         raise ValueError(f"world {name!r}: the overlay must set dataset: {dataset} and paper_tables_dir: {tables}")
-    validate_config(merged)
+    try:
+        validate_config(merged)
+    except ConfigError as error:
+        problems = [line.strip() for line in str(error).splitlines()[1:]]
+        raise ConfigError(f"config/world_{name}.yaml (on config/config.yaml): {'; '.join(problems)}") from None
     return merged
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from qcsa.io.files import read_csv
 from qcsa.report.tables import escape_latex, format_cell, latex_opening
 
 CLAIMS_CSV_COLUMNS = ("table", "claim", "paper", "ours", "holds")
@@ -497,6 +498,12 @@ def grouped_by_table(claims: tuple[Claim, ...]) -> tuple[Claim, ...]:
 
 def _holds_text(holds: bool | None) -> str:
     return "n.a." if holds is None else "yes" if holds else "no"
+
+
+def read_table_csvs(paths: Mapping[str, str | Path]) -> dict[str, pd.DataFrame]:
+    """The table CSVs the claims read, keyed by name: a truncated one raises naming it (its cut rows would read as
+    absent, the claims as n.a.)."""
+    return {name: read_csv(path, "table CSV") for name, path in paths.items()}
 
 
 def claim_rows(tables: Mapping[str, pd.DataFrame], claims: tuple[Claim, ...] = CLAIMS) -> pd.DataFrame:

@@ -15,6 +15,7 @@ import json
 import os
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -66,6 +67,18 @@ def _load_failure(exc: Exception) -> str:
     elif "weights_only" in text:
         text = type(exc).__name__
     return " ".join(text.split()) or type(exc).__name__
+
+
+def check_checkpoint_container(path: str | Path) -> None:
+    """WeightsError naming ``path`` unless it is stored as a torch checkpoint is, read without torch (the Snakemake
+    start): a complete zip archive (``torch.save`` since torch 1.6) or a pickle (the legacy format)."""
+    with open(path, "rb") as handle:
+        head = handle.read(4)
+    if head[:1] == b"\x80" or (head == b"PK\x03\x04" and zipfile.is_zipfile(path)):
+        return
+    reason = ("a zip archive without its end, a truncated copy" if head == b"PK\x03\x04"
+              else "neither the zip archive of torch.save nor a legacy pickle")  # fmt: skip
+    raise WeightsError(f"{path}: not a torch checkpoint ({reason}); replace the file")
 
 
 def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any] | None]:
@@ -139,12 +152,15 @@ def shipped_card(path: Path, digest: str) -> dict[str, Any] | None:
     """The JSON card beside a checkpoint this project trained (``<name>.json``, weights/README.md) if its sha256
     is the file's, else None (a released file, or a card of another version)."""
     card = read_card(path)
-    return card if card is not None and card_sha256(card) == digest else None
+    if card is None or card_sha256(card) != digest:
+        return None
+    check_caption_keys(card, Path(path).with_suffix(".json"))
+    return card
 
 
 def read_card(path: str | Path) -> dict[str, Any] | None:
     """The JSON card ``<name>.json`` beside checkpoint ``path`` (None without one); WeightsError naming the card
-    when it is not a readable JSON object (a truncated copy)."""
+    when it is not a readable JSON object (a truncated copy) or names no checkpoint sha256 (another JSON file)."""
     card_path = Path(path).with_suffix(".json")
     if not card_path.is_file():
         return None
@@ -155,7 +171,26 @@ def read_card(path: str | Path) -> dict[str, Any] | None:
                            "(git checkout) or delete it") from None  # fmt: skip
     if not isinstance(card, dict):
         raise WeightsError(f"{card_path}: a weights card must be a JSON object, got {type(card).__name__}")
+    if not isinstance(card_sha256(card), str):
+        raise WeightsError(f"{card_path}: not a weights card (no file.sha256 naming the checkpoint it describes, "
+                           f"weights/README.md); a JSON file beside {Path(path).name} is read as its card: rename or "
+                           "delete it")  # fmt: skip
     return card
+
+
+#: The card keys a checkpoint's caption reads (:func:`load_strict`), dotted for nested ones.
+CAPTION_KEYS = ("data.training", "steps", "best_step", "best_recall_at_1")
+
+
+def check_caption_keys(card: dict[str, Any], card_path: str | Path) -> None:
+    """WeightsError naming ``card_path`` and the key when the card of this very file lacks a key its caption reads."""
+    for key in CAPTION_KEYS:
+        value: Any = card
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        if value is None or isinstance(value, bool) or not isinstance(value, (int, float, dict, list)):
+            raise WeightsError(f"{card_path}: the card of this file has no {key!r} (a number, or the training "
+                               "sequences for data.training); restore it from the repository")  # fmt: skip
 
 
 def card_sha256(card: dict[str, Any]) -> str | None:
@@ -166,9 +201,13 @@ def card_sha256(card: dict[str, Any]) -> str | None:
 
 def card_mismatch(path: str | Path, digest: str) -> str | None:
     """Why checkpoint ``path`` (sha256 ``digest``) is not the file its card describes, or None (no card, or the
-    card's file): a replaced or edited file must not be captioned as the shipped or a released one."""
+    card's file, whose caption keys must then be there): a replaced or edited file must not be captioned as the
+    shipped or a released one."""
     card = read_card(path)
-    if card is None or card_sha256(card) in (None, digest):
+    if card is None:
+        return None
+    if card_sha256(card) == digest:
+        check_caption_keys(card, Path(path).with_suffix(".json"))
         return None
     return f"its card {Path(path).with_suffix('.json').name} is for sha256 {str(card_sha256(card))[:12]}"
 
