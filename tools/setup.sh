@@ -53,6 +53,14 @@ if [ -z "$cc" ]; then
     if command -v "$candidate" >/dev/null 2>&1; then cc=$candidate; break; fi
   done
 fi
+if [ -z "$cc" ] && command -v apt-get >/dev/null 2>&1; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  echo "installing gcc (compiles the MapClosures worker's fixed std::random_device)"
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq gcc
+  cc=gcc
+fi
 if [ -z "$cc" ]; then
   echo "error: no C compiler found (gcc, cc or clang; or set CC=...): the MapClosures venv needs" \
     "envs/map_closures_random_device.c compiled to $mc_venv/lib/qcsa_random_device.so, without which its closures" \
