@@ -12,14 +12,17 @@ from qcsa.admission.top1 import top1_factors, top1_proposals
 from qcsa.calibration import FoldCalibration, LlrMap
 from qcsa.config import GateConfig, SeqSlamConfig
 from qcsa.diagnostics.funnel import (
+    KIND_COLUMNS,
     POOLED,
     FunnelMismatchError,
     FunnelSettings,
+    MapClosuresSequence,
     check_against_factors,
     check_budget,
     descriptor_funnels,
     funnel_row,
     funnel_table,
+    map_closures_funnel_rows,
     qcsa_sequence_funnel,
     single_pair_sequence_funnel,
 )
@@ -225,3 +228,125 @@ def test_descriptor_funnels_reproduce_the_factor_jobs():
     qcsa_short = FactorSet(qcsa.factors.iloc[1:].reset_index(drop=True), qcsa.counters)
     with pytest.raises(FunnelMismatchError, match="qcsa"):
         descriptor_funnels([inputs], [fold], proposals, factor_sets | {"qcsa": qcsa_short}, settings, "d")
+
+
+# --------------------------------------------------------------------------- MapClosures (no descriptor)
+
+
+def _matrix(x: float, y: float, yaw: float = 0.0) -> np.ndarray:
+    transform = np.eye(4)
+    transform[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    transform[:2, 3] = x, y
+    return transform
+
+
+def _map_closures_sequence(n_keyframes=10):
+    """Ten keyframes at (k, 0) heading 0, one local map each (anchor k); labels: clusters of two keyframes, positive
+    cluster pairs (3, 0) and (4, 1). Closures (query map, reference map, inliers): (7, 1, 12) true, (9, 1, 7) false
+    (8 m apart), (9, 2, 9) true, (8, 3, 3) below the threshold 5; their measurements are the reference's but the
+    second's, off by 0.5 m."""
+    from qcsa.admission import map_closures as mc
+    from qcsa.io.sequence import keyframe_table
+    from qcsa.poses import yaw_to_quaternion
+
+    planar = np.column_stack([np.arange(float(n_keyframes)), np.zeros(n_keyframes), np.zeros(n_keyframes)])
+    rows = np.column_stack([planar[:, :2], np.zeros(n_keyframes), yaw_to_quaternion(planar[:, 2])])
+    keyframes = keyframe_table(np.arange(n_keyframes), np.arange(float(n_keyframes)), rows, rows)
+    labels = ReferenceLabels(np.repeat(np.arange(5), 2), np.array([[6, 0], [8, 2]]), np.array([[3, 0], [4, 1]]),
+                             np.zeros(2, dtype=np.int64), np.ones(1, dtype=np.int8))  # fmt: skip
+    query, reference, inliers = np.array([7, 9, 9, 8]), np.array([1, 1, 2, 3]), np.array([12, 7, 9, 3])
+    pose = np.stack([_matrix(-6, 0), _matrix(-8, 0.5), _matrix(-7, 0), _matrix(1, 2, 0.3)])
+    factors = mc.closure_factors(query, reference, pose, np.arange(10))
+    result = mc.MapClosuresResult(
+        map_start=np.arange(10), map_stop=np.arange(1, 11), map_anchor=np.arange(10), map_points=np.full(10, 100),
+        integration_ms=np.full(10, 2.0), closure_ms=np.full(10, 3.0), query_map=query, reference_map=reference,
+        pose=pose, inliers=inliers, **{k: factors[k].to_numpy() for k in ("q", "t", "meas_x", "meas_y", "meas_yaw")},
+        passed=inliers > 5, seq="s1", local_map_length_m=1.0, density_map_resolution_m=0.2, inlier_threshold=5,
+        map_closures_version="2.2.0",
+    )  # fmt: skip
+    return result, keyframes, labels
+
+
+def _map_closures_gate(gate_config):
+    """A gate table of the three closures from yaw 0: fitness 0.9, 0.8, 0.3 (the last fails), identity poses."""
+    table = pd.DataFrame({"q": [7, 9, 9], "t": [1, 1, 2], "init_yaw": 0.0, "fitness": [0.9, 0.8, 0.3],
+                          "inlier_rmse": 0.05})  # fmt: skip
+    for i, name in enumerate(TRANSFORM_COLUMNS):
+        table[name] = np.eye(4).ravel()[i]
+    return table.assign(runtime_ms=1.0, backend=gate_config.backend, voxel_m=gate_config.voxel_m,
+                        max_correspondence_m=gate_config.max_correspondence_m,
+                        max_iterations=gate_config.max_iterations)[list(GATE_COLUMNS)]  # fmt: skip
+
+
+MC_GATE = GateConfig(backend="small_gicp", fitness_min=0.7, rmse_max_m=0.15, voxel_m=0.25, max_correspondence_m=1.0,
+                     max_iterations=30)  # fmt: skip
+MC_SETTINGS = FunnelSettings(SegmentSettings([1, -1], (5, 7), ["first"]), 0.3, 10, MC_GATE, 0.25, 5, 2, 1.0, 12.0, 2.0)
+
+
+def _map_closures_rows():
+    from qcsa.admission.map_closures_factors import map_closures_factor_set
+
+    result, keyframes, labels = _map_closures_sequence()
+    gate = _map_closures_gate(MC_GATE)
+    factor_sets = {
+        "map_closures": map_closures_factor_set([result], [keyframes], [labels], 3),
+        "map_closures_gicp": map_closures_factor_set([result], [keyframes], [labels], 3, [gate], MC_GATE),
+    }
+    sequences = [MapClosuresSequence(result, len(keyframes), labels, gate)]
+    rows = map_closures_funnel_rows(list(factor_sets), sequences, factor_sets, MC_SETTINGS, exclusion=3)
+    return rows, sequences, factor_sets
+
+
+def test_map_closures_funnel_hand_computed():
+    rows = {row["policy"]: row for row in _map_closures_rows()[0]}
+    own, gicp = rows["map_closures"], rows["map_closures_gicp"]
+    assert own["descriptor"] == gicp["descriptor"] == "map_closures"
+    # Keyframes 3..9 query; query maps 7 and 9 have closures above the threshold: (7, 1), (9, 1), (9, 2).
+    for row in (own, gicp):
+        assert (row["queries"], row["triggered"], row["representatives"], row["suppressed"]) == (7, 2, 3, 0)
+        assert all(row[column] is pd.NA for column in KIND_COLUMNS)  # no descriptor, no query kinds
+    # Without the gate every closure is a factor: (7, 1) and (9, 2) true, (9, 1) false, 8 m apart (a wrong place).
+    assert own["gate_evaluations"] == 0 and own["passed"] is pd.NA
+    assert (own["factors"], own["tp"], own["fp"], own["fp_wrong"], own["fp_near_miss"]) == (3, 2, 1, 1, 0)
+    # Through the gate: three evaluations, (9, 2) fails its fitness; (7, 1) true, (9, 1) false.
+    assert (gicp["gate_evaluations"], gicp["passed"], gicp["factors"], gicp["tp"], gicp["fp"]) == (3, 2, 2, 1, 1)
+
+
+def test_map_closures_funnel_is_checked_against_its_factor_files():
+    _, sequences, factor_sets = _map_closures_rows()
+    gicp = factor_sets["map_closures_gicp"]
+    short = FactorSet(gicp.factors.iloc[1:].reset_index(drop=True), gicp.counters)
+    with pytest.raises(FunnelMismatchError, match="map_closures map_closures_gicp.*recomputed factors"):
+        map_closures_funnel_rows(["map_closures_gicp"], sequences, {"map_closures_gicp": short}, MC_SETTINGS, 3)
+    # Another exclusion counts other query groups than the factor job did.
+    with pytest.raises(FunnelMismatchError, match="query groups"):
+        map_closures_funnel_rows(["map_closures"], sequences, factor_sets, MC_SETTINGS, exclusion=4)
+    ungated = [MapClosuresSequence(s.result, s.n_keyframes, s.labels, None) for s in sequences]
+    with pytest.raises(ValueError, match="gate table of s1 is needed"):
+        map_closures_funnel_rows(["map_closures_gicp"], ungated, factor_sets, MC_SETTINGS, 3)
+
+
+def test_map_closures_rows_leave_the_family_rows_of_the_files_unchanged(tmp_path):
+    from qcsa.report.funnel import funnel_caption, write_funnel
+
+    family = _top1()
+    factors = _factors("s1", family.inserted, ref_xy_yaw=np.zeros((2, 3)), positive=[True, True])
+    family_rows = [funnel_row(policy, "a", [family], factors, **TOLERANCES) for policy in ("top1", "seqslam")]
+    files = {}
+    for name, rows in (("families", family_rows), ("all", family_rows + _map_closures_rows()[0])):
+        tex, csv = tmp_path / f"{name}.tex", tmp_path / f"{name}.csv"
+        write_funnel(funnel_table(rows), tex, csv, funnel_caption("d", 0.3, 2.0, map_closures=name == "all"))
+        files[name] = tex.read_text().splitlines(), csv.read_text().splitlines()
+    (tex_families, csv_families), (tex_all, csv_all) = files["families"], files["all"]
+    # Every family line (the caption apart) is in the table with MapClosures, and the CSV keeps its integer counts.
+    assert [line for line in tex_families if not line.startswith(r"\caption")] == [
+        line for line in tex_all if "MapClosures" not in line
+    ]
+    assert csv_all[: len(csv_families)] == csv_families
+    # queries 299 (2 positive, 294 clear HN, 1 ambiguous, 2 no path), triggered 10, 50, 200 (2 positive, 1 HN), 3
+    # registered, 2 passed and inserted, both true.
+    assert csv_families[1] == "top1,a,299,2,294,1,2,3,2,1,0,0,3,0,3,2,2,2,0,0,0,0"
+    # MapClosures' rows: no kinds (empty in the CSV, none in the triggered cell), no gate without G-ICP (--).
+    assert r"MapClosures & 7 & 2 & 3 & 0 & 0 & -- & 3 & 2 & 1 (0/0/1) \\" in tex_all
+    assert r"MapClosures+G-ICP & 7 & 2 & 3 & 0 & 3 & 2 & 2 & 1 & 1 (0/0/1) \\" in tex_all
+    assert "map_closures,pooled,7,,,,,2,,,,,3,0,0,,3,2,1,0,0,1" in csv_all

@@ -312,3 +312,105 @@ def test_a_sampled_gate_timing_times_a_fixed_uniform_subset_and_selects_its_gate
     with pytest.raises(ValueError, match="no gated pair in the timed sample"):
         time_family(score_file, fold, gate, ungated.reset_index(drop=True), odometry, top1, factor_sets, SETTINGS,
                     repeats=1, sample_pairs=len(ungated))  # fmt: skip
+
+
+# --------------------------------------------------------------------------- MapClosures' rows
+
+
+def closures_result(seq: str = SEQ):
+    """Ten keyframes in five local maps of two (anchors 0, 2, 4, 6, 8); local-map times 1..5 ms (15 ms), closure
+    search 0.5, 0.5, 1, 1, 2 ms (5 ms); closures (query map, reference map, inliers) (4, 0, 10), (4, 1, 3) below the
+    threshold 5 and (3, 0, 8): the gated pairs (8, 0) and (6, 0)."""
+    from qcsa.admission.map_closures import MapClosuresResult, closure_factors
+
+    query, reference, inliers = np.array([4, 4, 3]), np.array([0, 1, 0]), np.array([10, 3, 8])
+    pose = np.tile(np.eye(4), (3, 1, 1))
+    anchors = np.arange(0, 10, 2)
+    factors = closure_factors(query, reference, pose, anchors)
+    return MapClosuresResult(
+        map_start=anchors, map_stop=anchors + 2, map_anchor=anchors, map_points=np.full(5, 100),
+        integration_ms=np.arange(1.0, 6.0), closure_ms=np.array([0.5, 0.5, 1.0, 1.0, 2.0]), query_map=query,
+        reference_map=reference, pose=pose, inliers=inliers,
+        **{k: factors[k].to_numpy() for k in ("q", "t", "meas_x", "meas_y", "meas_yaw")}, passed=inliers > 5, seq=seq,
+        local_map_length_m=1.0, density_map_resolution_m=0.2, inlier_threshold=5, map_closures_version="2.2.0",
+    )  # fmt: skip
+
+
+#: The gate timing's MapClosures rows: (6, 0) 30 ms (10 aligning), (8, 0) 50 ms (20), and a pair no closure gates.
+MC_TIMED = pd.DataFrame({"q": [6, 8, 9], "t": [0, 0, 1], "init_yaw": 0.0, "gate_ms": [30.0, 50.0, 900.0],
+                         "align_ms": [10.0, 20.0, 1.0]})  # fmt: skip
+
+
+def mc_factor_sets(gicp_evaluations: int = 2) -> dict[str, FactorSet]:
+    """MapClosures' two factor files on SEQ: 10 keyframes, exclusion 3: 7 query groups."""
+    return {"map_closures": factor_set(0, 7), "map_closures_gicp": factor_set(gicp_evaluations, 7)}
+
+
+def test_map_closures_rows_from_its_recorded_timings():
+    from qcsa.diagnostics.runtime import MAP_CLOSURES_RUNTIME_COLUMNS, map_closures_rows
+
+    table = map_closures_rows(closures_result(), mc_factor_sets(), MC_TIMED)
+    assert tuple(table.columns) == (*RUNTIME_CSV_COLUMNS, *MAP_CLOSURES_RUNTIME_COLUMNS)
+    assert table["policy"].tolist() == ["map_closures", "map_closures_gicp"]  # the factor files' order
+    rows = table.set_index("policy")
+    own, gicp = rows.loc["map_closures"], rows.loc["map_closures_gicp"]
+    for row in (own, gicp):
+        assert (row["descriptor"], row["queries"], row["keyframes"], row["local_maps"]) == ("map_closures", 7, 10, 5)
+        assert (row["maps_ms_kf"], row["closures_ms_kf"]) == (1.5, 0.5)  # 15 ms and 5 ms over 10 keyframes
+        assert np.isnan(row["overhead_ms_q"]) and np.isnan(row["verifier_ms_q"])
+    # Without the gate: no registration; its cost is the front end's.
+    assert (own["gicp_evaluations"], own["gicp_q"], own["gate_pairs"], own["gate_ms_kf"]) == (0, 0.0, 0, 0.0)
+    assert np.isnan(own["gate_mean_ms"]) and own["cost_ms_kf"] == 2.0
+    # Through the gate: the two closures' pairs (not the third timed pair), 2 evaluations x 40 ms over 10 keyframes.
+    assert (gicp["gicp_evaluations"], gicp["gicp_q"], gicp["gate_pairs"]) == (2, pytest.approx(2 / 7), 2)
+    assert (gicp["gate_mean_ms"], gicp["gate_median_ms"], gicp["align_mean_ms"]) == (40.0, 40.0, 15.0)
+    assert gicp["gate_p95_ms"] == pytest.approx(49.0)  # 30 + 0.95 x 20
+    assert gicp["gate_ms_kf"] == 8.0 and gicp["cost_ms_kf"] == 10.0
+
+
+def test_map_closures_rows_refuse_other_counts_or_an_incomplete_gate_timing():
+    from qcsa.diagnostics.runtime import map_closures_rows
+
+    with pytest.raises(ValueError, match="counts 3 gate evaluations on s; its closures file has 2"):
+        map_closures_rows(closures_result(), mc_factor_sets(gicp_evaluations=3), MC_TIMED)
+    with pytest.raises(ValueError, match="timed from other proposals"):
+        map_closures_rows(closures_result(), mc_factor_sets(), MC_TIMED.iloc[1:])
+    # A sampled timing holding one of the two gated pairs: its cost is that pair's.
+    sampled = map_closures_rows(closures_result(), mc_factor_sets(), MC_TIMED.iloc[1:], sample_pairs=2)
+    assert sampled.set_index("policy").loc["map_closures_gicp", "gate_mean_ms"] == 50.0
+
+
+def test_the_gate_timing_holds_map_closures_pairs_and_may_hold_none(tmp_path):
+    path = tmp_path / "gate_timing.parquet"
+    family = pd.DataFrame({"q": [5], "t": [0], "init_yaw": [0.1], "gate_ms": [3.0], "align_ms": [1.0]})
+    empty = time_registrations(ListScans(10), np.zeros((0, 2), dtype=np.int64), np.zeros(0), GATE)
+    write_gate_timing({"d1": family, "map_closures": empty}, "lib04", path)
+    timed = read_gate_timing(path, "lib04", ["d1"], optional=["map_closures"])
+    pd.testing.assert_frame_equal(timed["d1"], family)  # the family's integer pairs stay integers
+    assert list(timed) == ["d1", "map_closures"] and timed["map_closures"].empty
+    assert list(timed["map_closures"].columns) == list(family.columns)
+    write_gate_timing({"d1": family, "map_closures": family.assign(q=7)}, "lib04", path)
+    assert read_gate_timing(path, "lib04", ["d1"], optional=["map_closures"])["map_closures"]["q"].tolist() == [7]
+
+
+def test_map_closures_rows_leave_the_families_rows_and_the_claims_unchanged(tmp_path):
+    from qcsa.diagnostics.runtime import map_closures_rows
+    from qcsa.report.runtime import MAP_CLOSURES_CAPTION
+
+    caption = runtime_caption(aliasing_heavy_sequence(dataset_rows(), ["lib03"]), 3, 0.3, "CPU_x, 2 cores")
+    mc = map_closures_rows(closures_result(), mc_factor_sets(), MC_TIMED)
+    write_runtime_table(hand_rows(), tmp_path / "a.tex", tmp_path / "a.csv", caption)
+    write_runtime_table(hand_rows(), tmp_path / "b.tex", tmp_path / "b.csv", caption + MAP_CLOSURES_CAPTION, mc)
+    before, after = (tmp_path / "a.tex").read_text(), (tmp_path / "b.tex").read_text()
+    # The families' tabular is unchanged; MapClosures' follows it inside the same table.
+    assert after.split(r"\end{tabular}")[0].split(r"\label")[1] == before.split(r"\end{tabular}")[0].split(r"\label")[1]
+    assert after.count(r"\begin{tabular}") == 2 and after.endswith("\\end{tabular}\n\\end{table}\n")
+    assert r"MapClosures & 10 & 5 & 1.50 & 0.50 & 0.000 & 0 & -- & 2.00 \\" in after
+    assert r"MapClosures+G-ICP & 10 & 5 & 1.50 & 0.50 & 0.286 & 2 & 40.0/40.0/49.0 & 10.00 \\" in after
+    table_before, table_after = pd.read_csv(tmp_path / "a.csv"), pd.read_csv(tmp_path / "b.csv")
+    pd.testing.assert_frame_equal(table_after.iloc[: len(table_before)][list(RUNTIME_CSV_COLUMNS)], table_before)
+    assert table_after["policy"].tolist()[-2:] == ["map_closures", "map_closures_gicp"]
+    assert (tmp_path / "b.csv").read_text().splitlines()[-1].split(",")[-6:] == ["10", "5", "1.5", "0.5", "8.0", "10.0"]
+    assert claim_rows({"runtime": table_after}, runtime_claims()).equals(
+        claim_rows({"runtime": table_before}, runtime_claims())
+    )

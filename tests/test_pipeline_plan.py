@@ -56,6 +56,10 @@ def test_table_lists_come_from_the_catalogue():
     assert plan.ate_attribution_policies == ["qcsa", "top1", "top1_score", "top1_fitness", "top1_run_balanced",
                                              "seqslam"]  # fmt: skip
     assert plan.funnel_proposal_policies == ["top1", "seqslam"]
+    # The funnel's rows: the per-family policies (factor files per descriptor), then MapClosures' (one file each).
+    assert plan.funnel_policies == ["qcsa", "top1", "seqslam", "map_closures", "map_closures_gicp"]
+    assert plan.funnel_family_policies == ["qcsa", "top1", "seqslam"]
+    assert plan.funnel_map_closures_policies == ["map_closures", "map_closures_gicp"]
     assert plan.llr_stages == ["llr_vanilla", "llr_hardneg", "llr_pair_quantile"]
 
 

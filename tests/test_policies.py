@@ -9,6 +9,7 @@ from qcsa.admission.same_budget import SPARSE_TOP1_RULES
 from qcsa.diagnostics.funnel import FUNNEL_POLICIES
 from qcsa.policies import (
     CATALOGUE,
+    MAP_CLOSURES_RULE,
     TABLE_POLICIES,
     delta_variant,
     horizon_variant,
@@ -18,6 +19,7 @@ from qcsa.policies import (
     table_policies,
 )
 from qcsa.transfer.evaluation import TRANSFER_POLICIES
+from qcsa.transfer.map_closures import MAP_CLOSURES_TRANSFER_POLICIES
 from tests.conftest import ROOT
 
 RULE_FILES = sorted((ROOT / "workflow" / "rules").glob("*.smk"))
@@ -52,8 +54,13 @@ def test_every_factors_rule_and_proposal_table_exists_in_the_rule_files():
 def test_the_computing_modules_list_the_catalogue_policies():
     assert sorted(SPARSE_TOP1_RULES) == sorted(policies_of_rule("sparse_top1_factors"))
     assert list(LLR_STAGES) == [n for n in table_policies("qcs_ablation") if policy(n).factors_rule is None]
-    assert list(FUNNEL_POLICIES) == table_policies("admission_funnel")
-    assert list(TRANSFER_POLICIES) == table_policies("helipr_fixed")
+    # The funnel's per-family policies; its MapClosures rows are the catalogue's MapClosures policies.
+    funnel = table_policies("admission_funnel")
+    assert list(FUNNEL_POLICIES) == [n for n in funnel if policy(n).factors_rule != MAP_CLOSURES_RULE]
+    assert [n for n in funnel if policy(n).factors_rule == MAP_CLOSURES_RULE] == policies_of_rule(MAP_CLOSURES_RULE)
+    # Table VI's descriptor-based rows, then its MapClosures rows (qcsa.transfer.map_closures).
+    assert list(TRANSFER_POLICIES + MAP_CLOSURES_TRANSFER_POLICIES) == table_policies("helipr_fixed")
+    assert list(MAP_CLOSURES_TRANSFER_POLICIES) == policies_of_rule(MAP_CLOSURES_RULE)
 
 
 def test_rule_files_name_no_policy_list_of_their_own():
@@ -76,4 +83,5 @@ def test_variants_share_the_qcsa_entry_and_are_named_from_their_value():
 def test_views_override_the_default_label_only_where_named():
     assert label("seqslam") == "SeqSLAM" and label("seqslam", "same_budget") == "SeqSLAM"
     assert label("seqslam", "admission_funnel") == "SeqSLAM (same budget)"
+    assert label("map_closures_gicp", "admission_funnel") == "MapClosures+G-ICP"
     assert label("top1") == "Top1+G-ICP" and label("top1", "helipr_fixed") == "Top1"

@@ -78,9 +78,14 @@ TABLE_POLICIES: dict[str, tuple[str, ...]] = {
     "icp_dependence": ("top1_gate_off", "top1", "qcsa_gate_off", "qcsa"),
     "same_budget": ("top1_score", "top1_fitness", "top1_run_balanced", "seqslam", "qcsa"),
     "qcs_ablation": ("llr_vanilla", "llr_hardneg", "llr_pair_quantile", "qcsa"),
-    "helipr_fixed": ("top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa"),
-    # The admission funnel's policies (qcsa.diagnostics.funnel).
-    "admission_funnel": ("qcsa", "top1", "seqslam"),
+    # Table VI: the descriptor-based policies (qcsa.transfer.evaluation), then MapClosures' (one run per evaluation,
+    # no descriptor; qcsa.transfer.map_closures).
+    "helipr_fixed": (
+        "top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa", "map_closures", "map_closures_gicp",
+    ),  # fmt: skip
+    # The admission funnel's policies (qcsa.diagnostics.funnel): the per-family ones, then MapClosures' (one run each,
+    # no descriptor).
+    "admission_funnel": ("qcsa", "top1", "seqslam", "map_closures", "map_closures_gicp"),
     # The companion of Table I (qcsa.report.map_closures): QCSA and Top1+G-ICP aggregated over the families as in
     # Table I, then the MapClosures rows.
     "map_closures": ("qcsa", "top1", "map_closures", "map_closures_gicp"),

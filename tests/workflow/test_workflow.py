@@ -84,14 +84,19 @@ def test_table_vi_and_the_robust_back_ends_are_written(finished_run):
     tables = finished_run / "results" / "library_test" / "tables"
     transfer = pd.read_csv(tables / "helipr_fixed.csv")
     aggregate = transfer[transfer["descriptor"] == "Aggregate"].set_index("policy")
-    assert list(aggregate.index) == ["top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa"]
+    assert list(aggregate.index) == [
+        "top1", "top1_same_acc", "llr_vanilla", "llr_hardneg", "qcsa", "map_closures", "map_closures_gicp",
+    ]  # fmt: skip
+    # MapClosures (one run per evaluation, no family): every query anchor is a query group, as in each family.
+    per_family = transfer.loc[~transfer["descriptor"].isin(["Aggregate", "map_closures"]), "descriptor"].nunique()
+    assert aggregate.loc["map_closures", "query_groups"] * per_family == aggregate.loc["top1", "query_groups"]
     # Top1 accepts every query group; Top1@same-Acc keeps QCSA's count; accepted = TP + FP everywhere.
     assert aggregate.loc["top1", "acc"] > 0
     assert aggregate.loc["top1_same_acc", "acc"] == aggregate.loc["qcsa", "acc"]
     assert (transfer["acc"] == transfer["tp"] + transfer["fp"]).all()
     assert set(transfer["evaluation"]) == {"bridge01__bridge02", "all"}  # config/test.yaml's one pair
     retrieval = pd.read_csv(tables / "transfer_retrieval.csv")
-    families = transfer.loc[transfer["descriptor"] != "Aggregate", "descriptor"].nunique()
+    families = transfer.loc[~transfer["descriptor"].isin(["Aggregate", "map_closures"]), "descriptor"].nunique()
     assert len(retrieval) == 2 * families  # each family on the one pair and over "all"
     assert retrieval["recall_at_1"].between(0, 1).all() and (retrieval["recall_at_1"] <= retrieval["recall_at_m"]).all()
     robust = pd.read_csv(tables / "robust_backends.csv")

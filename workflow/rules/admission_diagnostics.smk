@@ -1,6 +1,8 @@
 # Diagnostics of admission beside the paper's tables: calibration validity (does a_delta let a fraction delta
-# of held-out hard-negative queries trigger?) and the admission funnel of QCSA, Top1+G-ICP and SeqSLAM.
-# Needs common.smk (MAIN_HORIZON, qcsa_settings) and admission.smk (the factor and proposal files).
+# of held-out hard-negative queries trigger?) and the admission funnel of QCSA, Top1+G-ICP and SeqSLAM (per family)
+# and of the MapClosures policies (one run each).
+# Needs common.smk (MAIN_HORIZON, qcsa_settings), admission.smk (the factor and proposal files) and map_closures.smk
+# (MC_FAMILY, the closures, gate and factor files of MapClosures).
 
 
 rule calibration_validity:
@@ -51,7 +53,8 @@ rule calibration_validity:
 
 
 rule admission_funnel:
-    """Stage counts of QCSA, Top1+G-ICP and SeqSLAM per family and pooled, checked against their factor files."""
+    """Stage counts of QCSA, Top1+G-ICP and SeqSLAM per family and pooled, and of the MapClosures policies, checked
+    against their factor files."""
     input:
         # Descriptor outermost (params.descriptors), then sequence (params.sequences), in these four lists.
         scores=expand(f"{RESULTS}/scores/{{descriptor}}/{{seq}}.npz", descriptor=DESCRIPTORS, seq=SEQUENCES),
@@ -63,7 +66,9 @@ rule admission_funnel:
         gate=expand(f"{RESULTS}/gate/{{descriptor}}/{{seq}}.parquet", descriptor=DESCRIPTORS, seq=SEQUENCES),
         # Policy outermost (params.policies, params.proposal_policies), then descriptor.
         factors=expand(
-            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet", policy=PLAN.funnel_policies, descriptor=DESCRIPTORS
+            f"{RESULTS}/factors/{{policy}}/{{descriptor}}.parquet",
+            policy=PLAN.funnel_family_policies,
+            descriptor=DESCRIPTORS,
         ),
         proposals=expand(
             f"{RESULTS}/proposals/{{policy}}/{{descriptor}}.parquet",
@@ -73,6 +78,19 @@ rule admission_funnel:
         # Sequence order.
         keyframes=expand(f"{RESULTS}/sequences/{{seq}}/keyframes.parquet", seq=SEQUENCES),
         labels=expand(f"{RESULTS}/labels/{{seq}}.npz", seq=SEQUENCES),
+        # MapClosures (params.map_closures_policies): its closures and the gate tables of its closures in sequence
+        # order (the gate tables when one of its policies passes the gate), its factor files in policy order.
+        closures=(
+            expand(rules.map_closures_closures.output[0], seq=SEQUENCES) if PLAN.funnel_map_closures_policies else []
+        ),
+        map_closures_gate=(
+            expand(f"{RESULTS}/gate/{MC_FAMILY}/{{seq}}.parquet", seq=SEQUENCES)
+            if any(PLAN.map_closures_policies[p] for p in PLAN.funnel_map_closures_policies)
+            else []
+        ),
+        map_closures_factors=expand(
+            f"{RESULTS}/factors/{{policy}}/{MC_FAMILY}.parquet", policy=PLAN.funnel_map_closures_policies
+        ),
     output:
         tex=f"{PAPER_TABLES}/admission_funnel.tex",
         csv=report(
@@ -101,8 +119,10 @@ rule admission_funnel:
         dataset=DATASET,
         sequences=SEQUENCES,
         descriptors=DESCRIPTORS,
-        policies=PLAN.funnel_policies,
+        policies=PLAN.funnel_family_policies,
         proposal_policies=PLAN.funnel_proposal_policies,
+        map_closures_policies=PLAN.funnel_map_closures_policies,
+        exclusion=config["retrieval"]["exclusion_frames"],
         qcsa=qcsa_settings("delta", "directions", "horizon", "representatives", "suppression_frames"),
         gate=GATE_SETTINGS,
         labels=config_keys(

@@ -3,8 +3,10 @@
 # QCSA's gate requests, the gate, the five policies' counts and the table, with the library calibration fitted on
 # all evaluation sequences (calibration.smk's `calibration` job writes it beside the LOSO folds). Every threshold
 # is the library's (qcsa, llr_tests, gate, calibration/.../all.npz); of `transfer:` only evaluation.segment_steps
-# is read. Needs common.smk, calibration.smk, descriptors.smk (EXTRACT_CODE, SCORE_CODE) and transfer_data.smk;
-# included only when `transfer:` is set.
+# is read. MapClosures' two rows (qcsa.transfer.map_closures: one run per evaluation, no descriptor family) come from
+# transfer_map_closures (both sequences' local maps, the database's first, in one MapClosures run), its gate requests,
+# their gate and its outcomes. Needs common.smk, calibration.smk, descriptors.smk (EXTRACT_CODE, SCORE_CODE),
+# map_closures.smk (MAP_CLOSURES_CODE) and transfer_data.smk; included only when `transfer:` is set.
 
 # The library calibration every transfer job reads: fitted on all evaluation sequences at the main horizon.
 LIBRARY_CALIBRATION = f"{RESULTS}/calibration/{{descriptor}}/{MAIN_HORIZON}/all.npz"
@@ -14,6 +16,10 @@ TRANSFER_QCSA = qcsa_settings("delta", "horizon", "directions", "representatives
 # override within that range reruns no transfer proposal or gate job.
 TRANSFER_PROPOSAL_QCSA = TRANSFER_QCSA | {"delta": PLAN.loosest_delta}
 TRANSFER_EVALUATION = config["transfer"]["evaluation"]
+# MapClosures' transfer files carry its pseudo-family in the descriptor slot; its job's code is its script's modules
+# and, as the library MapClosures job's, the worker, the venv's pins and the fixed std::random_device.
+TRANSFER_MC_FAMILY = PLAN.map_closures_family
+TRANSFER_MC_CODE = "-".join([code("transfer_map_closures.py"), *MAP_CLOSURES_CODE.split("-")[1:]])
 
 
 rule transfer_descriptors:
@@ -171,14 +177,122 @@ rule transfer_outcome:
         "../scripts/transfer_outcome.py"
 
 
+rule transfer_map_closures:
+    """MapClosures across one evaluation: local maps of both sequences along their odometry (map_closures:), the
+    database's added first, and the closures from a query map to a database map."""
+    input:
+        query_keyframes=f"{TRANSFER}/sequences/{{query}}/keyframes.parquet",
+        query_scans=f"{TRANSFER}/sequences/{{query}}/scans",
+        database_keyframes=f"{TRANSFER}/sequences/{{database}}/keyframes.parquet",
+        database_scans=f"{TRANSFER}/sequences/{{database}}/scans",
+    output:
+        f"{TRANSFER}/map_closures/{{query}}__{{database}}.npz",
+    log:
+        f"{LOGS}/transfer_map_closures/{{query}}__{{database}}.log",
+    benchmark:
+        f"{BENCHMARKS}/transfer_map_closures/{{query}}__{{database}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        map_closures=config["map_closures"],
+        code=TRANSFER_MC_CODE,
+    script:
+        "../scripts/transfer_map_closures.py"
+
+
+rule transfer_map_closures_proposals:
+    """MapClosures' accepted anchor pairs of one evaluation (its best closure above the inlier threshold placing
+    each query anchor of the query map) as transfer gate requests."""
+    input:
+        closures=rules.transfer_map_closures.output[0],
+        anchors=transfer_anchors_file("{query}", "{database}"),
+        query_keyframes=f"{TRANSFER}/sequences/{{query}}/keyframes.parquet",
+        database_keyframes=f"{TRANSFER}/sequences/{{database}}/keyframes.parquet",
+    output:
+        f"{TRANSFER}/proposals/{TRANSFER_MC_FAMILY}/{{query}}__{{database}}.parquet",
+    log:
+        f"{LOGS}/transfer_map_closures_proposals/{{query}}__{{database}}.log",
+    conda:
+        "../envs/qcsa.yaml"
+    params:
+        top_m=config["retrieval"]["top_m"],
+        code=code("transfer_map_closures_proposals.py"),
+    script:
+        "../scripts/transfer_map_closures_proposals.py"
+
+
+rule transfer_map_closures_gate:
+    """The shared G-ICP gate (transfer_gate's script and cache) on MapClosures' requests of one evaluation."""
+    input:
+        proposals=rules.transfer_map_closures_proposals.output[0],
+        query_scans=f"{TRANSFER}/sequences/{{query}}/scans",
+        database_scans=f"{TRANSFER}/sequences/{{database}}/scans",
+    output:
+        f"{TRANSFER}/gate/{TRANSFER_MC_FAMILY}/{{query}}__{{database}}.parquet",
+    log:
+        f"{LOGS}/transfer_gate/{TRANSFER_MC_FAMILY}/{{query}}__{{database}}.log",
+    benchmark:
+        f"{BENCHMARKS}/transfer_gate/{TRANSFER_MC_FAMILY}/{{query}}__{{database}}.tsv"
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=20,
+    params:
+        gate=GATE_SETTINGS,
+        cache_dir=lambda wc: gate_cache_folder("transfer", TRANSFER_MC_FAMILY, f"{wc.query}__{wc.database}"),
+        code=code("transfer_gate.py"),
+    script:
+        "../scripts/transfer_gate.py"
+
+
+rule transfer_map_closures_outcome:
+    """MapClosures' two Table VI policies on every evaluation: accepted, TP/FP and hard-negative counts."""
+    input:
+        # Evaluation order is params.pairs; keyframes in params.sequences order.
+        closures=[f"{TRANSFER}/map_closures/{query}__{database}.npz" for query, database in TRANSFER_PAIRS],
+        anchors=[transfer_anchors_file(query, database) for query, database in TRANSFER_PAIRS],
+        proposals=expand(
+            f"{TRANSFER}/proposals/{TRANSFER_MC_FAMILY}/{{evaluation}}.parquet", evaluation=TRANSFER_EVALUATIONS
+        ),
+        gate=expand(f"{TRANSFER}/gate/{TRANSFER_MC_FAMILY}/{{evaluation}}.parquet", evaluation=TRANSFER_EVALUATIONS),
+        keyframes=expand(f"{TRANSFER}/sequences/{{tseq}}/keyframes.parquet", tseq=TRANSFER_SEQUENCES),
+    output:
+        expand(f"{TRANSFER}/outcomes/{TRANSFER_MC_FAMILY}/{{evaluation}}.json", evaluation=TRANSFER_EVALUATIONS),
+    log:
+        f"{LOGS}/transfer_map_closures_outcome.log",
+    conda:
+        "../envs/qcsa.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        pairs=TRANSFER_PAIRS,
+        sequences=TRANSFER_SEQUENCES,
+        family=TRANSFER_MC_FAMILY,
+        top_m=config["retrieval"]["top_m"],
+        gate=GATE_SETTINGS,
+        code=code("transfer_map_closures_outcome.py"),
+    script:
+        "../scripts/transfer_map_closures_outcome.py"
+
+
 rule helipr_fixed_table:
-    """Table VI: the policies aggregated over the families and evaluations (per-family rows in the CSV)."""
+    """Table VI: the policies aggregated over the families and evaluations (per-family rows in the CSV), then
+    MapClosures' two policies aggregated over the evaluations."""
     input:
         expand(
             f"{TRANSFER}/outcomes/{{descriptor}}/{{evaluation}}.json",
             descriptor=DESCRIPTORS,
             evaluation=TRANSFER_EVALUATIONS,
         ),
+        rules.transfer_map_closures_outcome.output,
     output:
         tex=f"{PAPER_TABLES}/helipr_fixed.tex",
         csv=report(
@@ -200,6 +314,7 @@ rule helipr_fixed_table:
         evaluation=TRANSFER_EVALUATION,
         llr_tests=config["llr_tests"],
         gate=GATE_SETTINGS,
+        map_closures=config["map_closures"],
         code=code("transfer_table.py"),
     script:
         "../scripts/transfer_table.py"
@@ -248,3 +363,4 @@ rule transfer_retrieval_table:
 
 localrules:
     helipr_fixed_table,
+    transfer_map_closures_proposals,

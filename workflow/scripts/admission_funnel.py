@@ -1,11 +1,12 @@
-"""The admission funnel (table + figure) of QCSA, Top1+G-ICP and SeqSLAM, checked against their factor files."""
+"""The admission funnel (table + figure) of QCSA, Top1+G-ICP and SeqSLAM per family, and of the MapClosures policies,
+checked against their factor files."""
 
 from qcsa.admission.factors import FactorSet, SequenceInputs
 from qcsa.admission.proposals import read_proposals
 from qcsa.admission.qcsa import SegmentSettings
 from qcsa.calibration import FoldCalibration
 from qcsa.config import DiagnosticsConfig, GateConfig, LabelsConfig, QcsaConfig, validate_subset
-from qcsa.diagnostics.funnel import FunnelSettings, descriptor_funnels, funnel_table
+from qcsa.diagnostics.funnel import FunnelSettings, descriptor_funnels, funnel_table, map_closures_funnel_files
 from qcsa.report.funnel import funnel_caption, plot_funnel, write_funnel
 from qcsa.rule_inputs import keyed
 
@@ -36,8 +37,13 @@ for d in descriptors:
         source=d,
     )
     log.info("%s: funnel recomputed and checked against the factor files of %s", d, params.policies)
+rows += map_closures_funnel_files(  # the MapClosures policies, from their closures files
+    params.map_closures_policies, sequences, closures=inputs.closures, keyframes=inputs.keyframes,
+    labels=inputs.labels, gate=inputs.map_closures_gate, factors=inputs.map_closures_factors, settings=settings,
+    exclusion=params.exclusion,
+)  # fmt: skip
 table = funnel_table(rows)
 log.info("\n%s", table.to_string(index=False))
-caption = funnel_caption(params.dataset, qcsa.delta, settings.near_miss_m)
+caption = funnel_caption(params.dataset, qcsa.delta, settings.near_miss_m, bool(params.map_closures_policies))
 write_funnel(table, snakemake.output.tex, snakemake.output.csv, caption)
 plot_funnel(table, snakemake.output.figure)

@@ -1,6 +1,7 @@
 """The gate cost sample of the runtime table: the pairs Top1 or QCSA proposes on the timed sequence (all, or a
 uniform sample of runtime.gate_sample_pairs), registered afresh in one thread, per descriptor
-(qcsa.diagnostics.runtime.time_gate_requests)."""
+(qcsa.diagnostics.runtime.time_gate_requests), and so are MapClosures' closures' pairs (descriptor
+params.map_closures_family)."""
 # ruff: noqa: E402 (the thread variables are set before numpy is imported)
 
 import os
@@ -31,4 +32,7 @@ for descriptor in params.descriptors:
     tables[descriptor] = time_gate_requests(scans, proposals, timed.name, gate, runtime.gate_sample_pairs)
     log.info("%s/%s: %d pairs, mean %.1f ms", descriptor, timed.name, len(tables[descriptor]),
              tables[descriptor]["gate_ms"].mean())  # fmt: skip
+family, closures = params.map_closures_family, [read_proposals(inputs.map_closures_proposals)]
+tables[family] = time_gate_requests(scans, closures, timed.name, gate, runtime.gate_sample_pairs)
+log.info("%s/%s: %d pairs", family, timed.name, len(tables[family]))
 write_gate_timing(tables, timed.name, snakemake.output[0])

@@ -17,6 +17,15 @@ Per policy, descriptor and sequence, recomputed from the same inputs the factor 
   cluster pair (rows, not the unique cluster pairs of P), and ``fp`` split by
   :func:`qcsa.metrics.factor_quality.false_factor_kinds`.
 
+**MapClosures** (:func:`map_closures_funnel_rows`; policies ``map_closures``, ``map_closures_gicp``) uses no
+descriptor: one row per policy, with :data:`qcsa.policies.MAP_CLOSURES_FAMILY` as its ``descriptor``, recomputed from
+the closures files (:mod:`qcsa.admission.map_closures_factors`). ``queries``: the keyframes ``q >=
+retrieval.exclusion_frames`` (its factor files' query groups); no query kinds (those columns are missing);
+``triggered``: the query keyframes (query-map anchors) with a closure above the inlier threshold;
+``representatives``: those closures (the proposals), none suppressed; ``gate_evaluations``: every closure for
+``map_closures_gicp``, none for ``map_closures``, whose ``passed`` is missing (no gate: its inlier test admits every
+closure); ``factors`` and the TP/FP split as above.
+
 :func:`check_against_factors` makes the recomputation agree with the factor file and its counters (query
 groups, gate evaluations, the inserted pairs, TP) or raises :class:`FunnelMismatchError`.
 """
@@ -29,23 +38,32 @@ import numpy as np
 import pandas as pd
 
 from qcsa.admission.factors import FactorSet, SequenceInputs, join_gate_results
+from qcsa.admission.map_closures import MapClosuresResult
+from qcsa.admission.map_closures_factors import closure_proposals
 from qcsa.admission.proposals import PROPOSAL_COLUMNS
 from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered_representatives
 from qcsa.calibration import FoldCalibration
 from qcsa.config import GateConfig
 from qcsa.diagnostics.calibration_validity import QUERY_KINDS, candidate_path_classes, query_kinds
 from qcsa.errors import QcsaError
+from qcsa.gate.table import read_gate_table
+from qcsa.io.sequence import read_keyframes
 from qcsa.labels import ReferenceLabels, motion_clusters
 from qcsa.metrics.counts import factor_is_true
 from qcsa.metrics.factor_quality import FALSE_FACTOR_KINDS, false_factor_kinds
+from qcsa.policies import MAP_CLOSURES_FAMILY
+from qcsa.policies import policy as catalogue_entry
 
 POOLED = "pooled"
+#: The per-family policies :func:`descriptor_funnels` computes (MapClosures' rows: :func:`map_closures_funnel_rows`).
 FUNNEL_POLICIES = ("qcsa", "top1", "seqslam")
 FUNNEL_COLUMNS = (
     "policy", "descriptor", "queries", *(f"queries_{k}" for k in QUERY_KINDS),
     "triggered", *(f"triggered_{k}" for k in QUERY_KINDS), "representatives", "suppressed", "gate_evaluations",
     "passed", "factors", "tp", "fp", *(f"fp_{k}" for k in FALSE_FACTOR_KINDS),
 )  # fmt: skip
+#: The query-kind columns, missing in the rows of a policy without a descriptor (MapClosures).
+KIND_COLUMNS = tuple(f"{stage}_{k}" for stage in ("queries", "triggered") for k in QUERY_KINDS)
 
 
 class FunnelMismatchError(QcsaError, RuntimeError):
@@ -193,15 +211,16 @@ def funnel_row(
 
 
 def funnel_table(rows: list[dict]) -> pd.DataFrame:
-    """Rows per (policy, descriptor), each policy's block followed by its pooled row (counts summed)."""
-    table = pd.DataFrame(rows, columns=list(FUNNEL_COLUMNS))
+    """Rows per (policy, descriptor), each policy's block followed by its pooled row (counts summed; a count
+    missing in every row of the block, pd.NA, stays missing). Counts are nullable integers (pandas Int64)."""
     counts = list(FUNNEL_COLUMNS[2:])
+    table = pd.DataFrame(rows, columns=list(FUNNEL_COLUMNS)).astype(dict.fromkeys(counts, "Int64"))
     blocks = []
     for policy in dict.fromkeys(table["policy"]):
         block = table[table["policy"] == policy]
-        pooled = {"policy": policy, "descriptor": POOLED, **block[counts].sum().astype(int).to_dict()}
+        pooled = {"policy": policy, "descriptor": POOLED, **block[counts].sum(min_count=1).to_dict()}
         blocks.append(pd.concat([block, pd.DataFrame([pooled])], ignore_index=True))
-    return pd.concat(blocks, ignore_index=True)[list(FUNNEL_COLUMNS)]
+    return pd.concat(blocks, ignore_index=True)[list(FUNNEL_COLUMNS)].astype(dict.fromkeys(counts, "Int64"))
 
 
 # --------------------------------------------------------------------------- the three policies on loaded inputs
@@ -273,3 +292,109 @@ def descriptor_funnels(
             )
         )  # fmt: skip
     return rows
+
+
+# --------------------------------------------------------------------------- MapClosures (no descriptor)
+
+
+def map_closures_sequence_funnel(
+    seq: str, n_keyframes: int, exclusion: int, proposals: pd.DataFrame, gated: pd.DataFrame | None = None
+) -> SequenceFunnel:
+    """MapClosures' stages on one sequence of ``n_keyframes`` from its proposals (``q``, ``t``: the closures above
+    the inlier threshold) and, for ``map_closures_gicp``, the same rows joined to the gate (``passed``, in proposal
+    order; None: no gate, every closure inserted). Query groups are the keyframes ``q >= exclusion``; no kinds."""
+    pairs = proposals[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
+    kinds = np.full(n_keyframes, "", dtype=object)
+    has_candidate = np.arange(n_keyframes) >= exclusion
+    triggered = np.zeros(n_keyframes, dtype=bool)
+    triggered[pairs[:, 0]] = True
+    if gated is None:
+        no_pairs = np.zeros((0, 2), dtype=np.int64)
+        return SequenceFunnel(seq, kinds, has_candidate, triggered, len(pairs), 0, no_pairs, np.zeros(0, bool), pairs)
+    if not np.array_equal(gated[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2), pairs):
+        raise ValueError(f"{seq}: the gated rows are not the proposals in their order")
+    passed = gated["passed"].to_numpy(dtype=bool)
+    return SequenceFunnel(seq, kinds, has_candidate, triggered, len(pairs), 0, pairs, passed, pairs[passed])
+
+
+@dataclass(frozen=True, eq=False)
+class MapClosuresSequence:
+    """What the MapClosures funnel reads of one sequence: its closures, keyframe count, labels and the gate table of
+    its closures (None when no policy of the funnel gates them)."""
+
+    result: MapClosuresResult
+    n_keyframes: int
+    labels: ReferenceLabels
+    gate_table: pd.DataFrame | None
+
+    @classmethod
+    def load_all(cls, sequences: list[str], *, closures: list, keyframes: list, labels: list, gate: list | None):
+        """Read every sequence's files; each list is in ``sequences`` order (``gate`` may be None)."""
+        gates = gate if gate else [None] * len(sequences)
+        items = []
+        for seq, path, kf, lab, gt in zip(sequences, closures, keyframes, labels, gates, strict=True):
+            result = MapClosuresResult.load(path)
+            if result.seq != seq:
+                raise ValueError(f"{path}: closures of {result.seq}, expected {seq}")
+            table = None if gt is None else read_gate_table(gt)
+            items.append(cls(result, len(read_keyframes(kf)), ReferenceLabels.load(lab), table))
+        return items
+
+
+def map_closures_funnel_rows(
+    policies: list[str],
+    sequences: list[MapClosuresSequence],
+    factor_sets: dict[str, FactorSet],
+    settings: FunnelSettings,
+    exclusion: int,
+) -> list[dict]:
+    """Funnel rows (FUNNEL_COLUMNS) of the MapClosures ``policies`` (catalogue names; the catalogue's ``gate_on``
+    says which read the gate), one per policy with descriptor MAP_CLOSURES_FAMILY, each checked against its factor
+    file (``factor_sets``); ``exclusion`` is retrieval.exclusion_frames (module docstring)."""
+    rows = []
+    for name in policies:
+        gate_on, funnels = catalogue_entry(name).gate_on, []
+        for item in sequences:
+            seq, n_closure_keyframes = item.result.seq, item.result.n_keyframes
+            if n_closure_keyframes != item.n_keyframes:
+                raise ValueError(f"{seq}: closures of {n_closure_keyframes} keyframes, {item.n_keyframes} in the table")
+            proposals = closure_proposals(item.result)
+            if gate_on and item.gate_table is None:
+                raise ValueError(f"{name} passes its closures through the gate: the gate table of {seq} is needed")
+            gated = join_gate_results(proposals, item.gate_table, settings.gate) if gate_on else None
+            funnel = map_closures_sequence_funnel(seq, item.n_keyframes, exclusion, proposals, gated)
+            check_against_factors(funnel, factor_sets[name], item.labels, budget_cut=False,
+                                  source=f"{MAP_CLOSURES_FAMILY} {name}")  # fmt: skip
+            funnels.append(funnel)
+        row = funnel_row(
+            name, MAP_CLOSURES_FAMILY, funnels, factor_sets[name].factors,
+            loop_max_distance_m=settings.loop_max_distance_m,
+            loop_max_rotation_deg=settings.loop_max_rotation_deg, near_miss_m=settings.near_miss_m,
+        )  # fmt: skip
+        row |= dict.fromkeys(KIND_COLUMNS, pd.NA)
+        if not gate_on:
+            row["passed"] = pd.NA
+        rows.append(row)
+    return rows
+
+
+def map_closures_funnel_files(
+    policies: list[str],
+    sequences: list[str],
+    *,
+    closures: list,
+    keyframes: list,
+    labels: list,
+    gate: list,
+    factors: list,
+    settings: FunnelSettings,
+    exclusion: int,
+) -> list[dict]:
+    """:func:`map_closures_funnel_rows` from the files: ``closures``, ``keyframes``, ``labels`` and ``gate`` (the
+    gate tables of MapClosures' closures; empty when no policy gates them) in ``sequences`` order, ``factors`` one
+    factor file per policy in ``policies`` order. No policies: no rows."""
+    if not policies:
+        return []
+    items = MapClosuresSequence.load_all(sequences, closures=closures, keyframes=keyframes, labels=labels, gate=gate)
+    factor_sets = {name: FactorSet.load(path) for name, path in zip(policies, factors, strict=True)}
+    return map_closures_funnel_rows(policies, items, factor_sets, settings, exclusion)

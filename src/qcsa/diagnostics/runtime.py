@@ -28,6 +28,15 @@ top-1 rate of the dataset table, :func:`aliasing_heavy_sequence`):
 The expected online verifier cost per query (:func:`expected_verifier_ms`) is the descriptor-stage
 overhead plus G-ICP/q times the mean gate cost: Top1+G-ICP has no overhead beyond retrieval and gates
 every query, so its cost is the gate mean.
+
+**MapClosures** (:func:`map_closures_rows`, one row per MapClosures policy of the catalogue) is its own front end:
+local maps along the odometry, then its voxel maps and closure search, with no descriptor. Its time is what its
+closures job recorded on the timed sequence, one thread, wall clock, once (``integration_ms``: loading the maps'
+scans, moving them into the anchor frame and thinning; ``closure_ms``: the worker's voxel map and closure search;
+:mod:`qcsa.admission.map_closures`), in ms per keyframe of the sequence. ``map_closures_gicp`` also registers
+every closure's anchor pair: those pairs are timed with the families' by :func:`time_gate_requests` (descriptor
+:data:`qcsa.policies.MAP_CLOSURES_FAMILY` in the gate timing file), and its cost per keyframe adds its gate
+evaluations (its factor file's counters) times their mean gate cost over the keyframes.
 """
 
 from __future__ import annotations
@@ -42,6 +51,8 @@ import numpy as np
 import pandas as pd
 
 from qcsa.admission.factors import FactorSet, join_gate_results
+from qcsa.admission.map_closures import MapClosuresResult
+from qcsa.admission.map_closures_factors import closure_proposals
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals
 from qcsa.admission.qcsa import SegmentSettings, suppressed_insertion, triggered_representatives
 from qcsa.calibration import FoldCalibration
@@ -52,6 +63,8 @@ from qcsa.gate.table import lookup, read_gate_table, unique_requests
 from qcsa.io.scans import ScanStore
 from qcsa.labels import motion_clusters
 from qcsa.metrics.counts import query_groups
+from qcsa.policies import MAP_CLOSURES_FAMILY
+from qcsa.policies import policy as catalogue_entry
 from qcsa.scores.storage import ScoreFile
 
 log = logging.getLogger(__name__)
@@ -64,6 +77,10 @@ RUNTIME_CSV_COLUMNS = (
     "overhead_max_ms_q", "gate_pairs", "gate_mean_ms", "gate_median_ms", "gate_p95_ms", "align_mean_ms",
     "verifier_ms_q",
 )  # fmt: skip
+#: The columns MapClosures' rows add (empty in the families' rows): keyframes and local maps of the timed sequence,
+#: ms per keyframe of building its local maps, of its voxel maps and closure search, of its G-ICP registrations, and
+#: their sum.
+MAP_CLOSURES_RUNTIME_COLUMNS = ("keyframes", "local_maps", "maps_ms_kf", "closures_ms_kf", "gate_ms_kf", "cost_ms_kf")
 
 
 @dataclass(frozen=True)
@@ -207,9 +224,13 @@ def write_gate_timing(tables: dict[str, pd.DataFrame], seq: str, path: str | Pat
     frame[list(GATE_TIMING_COLUMNS)].to_parquet(path, index=False)
 
 
-def read_gate_timing(path: str | Path, seq: str, descriptors: list[str]) -> dict[str, pd.DataFrame]:
+def read_gate_timing(
+    path: str | Path, seq: str, descriptors: list[str], optional: tuple[str, ...] | list[str] = ()
+) -> dict[str, pd.DataFrame]:
     """A gate timing file as descriptor -> its rows (:func:`time_registrations` columns), read once; ValueError
-    when the file timed another sequence, lacks a column or has no rows of one of ``descriptors``."""
+    when the file timed another sequence, lacks a column or has no rows of one of ``descriptors``. The ``optional``
+    ones (MapClosures', which may propose nothing on the sequence) are given too, with no rows when the file has
+    none."""
     frame = pd.read_parquet(path)
     missing = sorted(set(GATE_TIMING_COLUMNS) - set(frame.columns))
     if missing:
@@ -220,7 +241,8 @@ def read_gate_timing(path: str | Path, seq: str, descriptors: list[str]) -> dict
     absent = [d for d in descriptors if d not in groups]
     if absent:
         raise ValueError(f"{path}: no timed pairs of {', '.join(absent)}")
-    return {d: groups[d].drop(columns="descriptor").reset_index(drop=True) for d in descriptors}
+    groups |= {d: frame.iloc[:0].drop(columns="seq") for d in optional if d not in groups}
+    return {d: groups[d].drop(columns="descriptor").reset_index(drop=True) for d in [*descriptors, *optional]}
 
 
 def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str, sampled: bool = False) -> pd.DataFrame:
@@ -387,6 +409,60 @@ def runtime_rows(timings: list[FamilyTiming]) -> pd.DataFrame:
             np.concatenate([t.registrations["align_ms"].to_numpy() for t in timings]),
         )
     return pd.DataFrame(rows, columns=list(RUNTIME_CSV_COLUMNS))
+
+
+def map_closures_rows(
+    closures: MapClosuresResult,
+    factor_sets: dict[str, FactorSet],
+    timed_pairs: pd.DataFrame,
+    sample_pairs: int | None = None,
+) -> pd.DataFrame:
+    """One runtime row per MapClosures policy (``factor_sets``: policy -> its factor file, in table order) on the
+    timed sequence of ``closures`` (module docstring): RUNTIME_CSV_COLUMNS (descriptor MAP_CLOSURES_FAMILY; queries
+    and G-ICP evaluations from the factor file's counters; the gate statistics of its gated pairs among
+    ``timed_pairs``, the gate timing's MAP_CLOSURES_FAMILY rows, all or a uniform sample of ``sample_pairs``; no
+    overhead or verifier cost, NaN) then MAP_CLOSURES_RUNTIME_COLUMNS (ms per keyframe). ValueError when a factor
+    file counts other gate evaluations than the closures above the threshold (gate on) or none (gate off)."""
+    seq, n_keyframes = closures.seq, closures.n_keyframes
+    maps_ms_kf, closures_ms_kf = closures.ms_per_keyframe()
+    pairs = closure_proposals(closures)[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
+    sampled = sample_pairs is not None and len(timed_pairs) >= sample_pairs
+    rows = []
+    for name, factor_set in factor_sets.items():
+        n_queries, evaluations = factor_set.counter(seq)
+        gate_on = catalogue_entry(name).gate_on
+        if evaluations != (len(pairs) if gate_on else 0):
+            gate = "on" if gate_on else "off"
+            raise ValueError(f"factors/{name} counts {evaluations} gate evaluations on {seq}; its closures file has "
+                             f"{len(pairs)} closures above the threshold, gate {gate}")  # fmt: skip
+        registrations = timed_pairs.iloc[:0]
+        if gate_on and len(pairs):
+            source = f"the gate timing of {MAP_CLOSURES_FAMILY} on {seq}"
+            registrations = gated_registrations(timed_pairs, pairs, source, sampled)
+        gate_ms, align_ms = registrations["gate_ms"].to_numpy(), registrations["align_ms"].to_numpy()
+        gate_mean_ms = _stat(gate_ms, np.mean)
+        gate_ms_kf = evaluations * gate_mean_ms / n_keyframes if evaluations else 0.0
+        rows.append({
+            "seq": seq, "descriptor": MAP_CLOSURES_FAMILY, "policy": name, "queries": n_queries,
+            "gicp_evaluations": evaluations, "gicp_q": evaluations / n_queries if n_queries else np.nan,
+            "overhead_ms_q": np.nan, "overhead_min_ms_q": np.nan, "overhead_max_ms_q": np.nan,
+            "gate_pairs": len(gate_ms), "gate_mean_ms": gate_mean_ms, "gate_median_ms": _stat(gate_ms, np.median),
+            "gate_p95_ms": _stat(gate_ms, lambda v: np.percentile(v, 95)), "align_mean_ms": _stat(align_ms, np.mean),
+            "verifier_ms_q": np.nan, "keyframes": n_keyframes, "local_maps": len(closures.map_start),
+            "maps_ms_kf": maps_ms_kf, "closures_ms_kf": closures_ms_kf, "gate_ms_kf": gate_ms_kf,
+            "cost_ms_kf": maps_ms_kf + closures_ms_kf + gate_ms_kf,
+        })  # fmt: skip
+    log.info("MapClosures on %s: %.2f + %.2f ms per keyframe, %d closures", seq, maps_ms_kf, closures_ms_kf, len(pairs))
+    return pd.DataFrame(rows, columns=[*RUNTIME_CSV_COLUMNS, *MAP_CLOSURES_RUNTIME_COLUMNS])
+
+
+def map_closures_files(
+    closures: str | Path, factors: dict[str, str | Path], timed_pairs: pd.DataFrame, sample_pairs: int | None = None
+) -> pd.DataFrame:
+    """:func:`map_closures_rows` from the timed sequence's closures file and each MapClosures policy's factor file
+    (``factors``: policy -> path)."""
+    factor_sets = {name: FactorSet.load(path) for name, path in factors.items()}
+    return map_closures_rows(MapClosuresResult.load(closures), factor_sets, timed_pairs, sample_pairs)
 
 
 def machine_description(cpuinfo: str | Path = "/proc/cpuinfo") -> str:

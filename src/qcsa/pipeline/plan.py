@@ -135,8 +135,11 @@ class ExperimentPlan:
     icp_dependence_policies: list[str]
     sensitivity_rows: list[SensitivityRow]
     same_budget_policies: list[str]
+    #: The funnel's policies (its rows), split into the per-family ones and MapClosures'.
     funnel_policies: list[str]
-    #: The funnel's policies that read their own proposal tables (QCSA's funnel re-derives its proposals).
+    funnel_family_policies: list[str]
+    funnel_map_closures_policies: list[str]
+    #: The funnel's per-family policies that read their own proposal tables (QCSA's funnel re-derives its proposals).
     funnel_proposal_policies: list[str]
     #: The policies of Tables I and IV, in that order (the ATE attribution's).
     ate_attribution_policies: list[str]
@@ -241,7 +244,9 @@ def experiment_plan(validated) -> ExperimentPlan:
         sensitivity_rows=sensitivity_rows,
         same_budget_policies=table_policies("same_budget"),
         funnel_policies=funnel,
-        funnel_proposal_policies=[name for name in funnel if name != QCSA],
+        funnel_family_policies=[name for name in funnel if name not in map_closures],
+        funnel_map_closures_policies=[name for name in funnel if name in map_closures],
+        funnel_proposal_policies=[name for name in funnel if name != QCSA and name not in map_closures],
         ate_attribution_policies=list(dict.fromkeys([*table_policies("lib_sparse"), *table_policies("same_budget")])),
         robust_policies=list(robust["policies"]),
         robust_family_policies=[name for name in robust["policies"] if name not in map_closures],

@@ -1,6 +1,8 @@
 """The ``admission_funnel`` table (LaTeX + CSV) and figure from :mod:`qcsa.diagnostics.funnel`.
 
-The LaTeX keeps each policy's pooled row (all descriptor families); the CSV every row.
+The LaTeX keeps each policy's pooled row (all descriptor families; MapClosures' policies: their one run); the CSV
+every row. Missing counts (MapClosures' query kinds, its gate-less policy's passes) are -- in the LaTeX and empty in
+the CSV.
 """
 
 from __future__ import annotations
@@ -36,7 +38,9 @@ def _latex_rows(table: pd.DataFrame) -> pd.DataFrame:
     pooled = table[table["descriptor"] == POOLED].copy()
     pooled["policy_label"] = [label(p, "admission_funnel") for p in pooled["policy"]]
     pooled["triggered_split"] = [
-        f"{r.triggered} ({r.triggered_positive}/{r.triggered_hard_negative}/{r.triggered_ambiguous}/"
+        f"{r.triggered}"
+        if pd.isna(r.triggered_positive)  # no query kinds (MapClosures: no descriptor)
+        else f"{r.triggered} ({r.triggered_positive}/{r.triggered_hard_negative}/{r.triggered_ambiguous}/"
         f"{r.triggered_no_path})"
         for r in pooled.itertuples()
     ]
@@ -44,9 +48,10 @@ def _latex_rows(table: pd.DataFrame) -> pd.DataFrame:
     return pooled
 
 
-def funnel_caption(dataset: str, delta: float, near_miss_m: float) -> str:
-    """The LaTeX caption of the funnel table: what is pooled and what each stage counts."""
-    return (
+def funnel_caption(dataset: str, delta: float, near_miss_m: float, map_closures: bool = False) -> str:
+    """The LaTeX caption of the funnel table: what is pooled and what each stage counts (and, with
+    ``map_closures``, what MapClosures' rows count)."""
+    caption = (
         f"Admission funnel on {escape_latex(dataset)}, every descriptor family and sequence pooled (QCSA at "
         f"$\\delta={delta:g}$, the main horizon; SeqSLAM cut to QCSA's budget): triggered queries by kind (a "
         "reference-positive candidate path / all clear hard negatives / ambiguous / no path), representative "
@@ -54,6 +59,14 @@ def funnel_caption(dataset: str, delta: float, near_miss_m: float) -> str:
         f"(within {near_miss_m:g} m, correct measurement), correctly measured reverse-direction revisits and "
         "wrong ones."
     )
+    if map_closures:
+        caption += (
+            " MapClosures (no descriptor, one run over the sequences): queries are the keyframes past the "
+            "retrieval exclusion, triggered the query maps' anchor keyframes with a closure above its inlier "
+            "threshold (no query kinds), Reps. those closures; without G-ICP its inlier test admits every one "
+            "(no gate: Passed --)."
+        )
+    return caption
 
 
 def write_funnel(table: pd.DataFrame, tex_path: str | Path, csv_path: str | Path, caption: str) -> None:
@@ -85,10 +98,11 @@ def plot_funnel(table: pd.DataFrame, path: str | Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4), constrained_layout=True)
     x, width = np.arange(len(STAGES)), 0.8 / len(pooled)
     for k, (policy, row) in enumerate(pooled.iterrows()):
-        counts = np.array([row[key] for key, _ in STAGES], dtype=float)
+        counts = np.array([0 if pd.isna(row[key]) else row[key] for key, _ in STAGES], dtype=float)
         bars = left.bar(x + (k - (len(pooled) - 1) / 2) * width, np.maximum(counts, 0.5), width,
                         label=label(policy, "admission_funnel"))  # fmt: skip
-        left.bar_label(bars, labels=[f"{int(c)}" for c in counts], fontsize=6, rotation=90, padding=2)
+        shown = ["--" if pd.isna(row[key]) else f"{int(row[key])}" for key, _ in STAGES]
+        left.bar_label(bars, labels=shown, fontsize=6, rotation=90, padding=2)
     left.set_yscale("log")
     left.set_xticks(x, [label for _, label in STAGES], rotation=20)
     left.set_ylabel("count (all families and sequences)")
@@ -98,6 +112,8 @@ def plot_funnel(table: pd.DataFrame, path: str | Path) -> None:
     labels, y = [], 0
     for policy, row in pooled.iterrows():
         for stage, parts, offset in (("triggered", TRIGGER_PARTS, 0), ("factors", FACTOR_PARTS, 4)):
+            if any(pd.isna(row[key]) for key, _ in parts):
+                continue  # no query kinds (MapClosures)
             total, start = max(row[stage], 1), 0.0
             for j, (key, part) in enumerate(parts):
                 share = row[key] / total

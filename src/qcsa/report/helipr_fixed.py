@@ -1,6 +1,8 @@
 """Table VI (``helipr_fixed``): fixed-transfer overlap admission, aggregated over families and evaluations.
 
-Rows come from the outcome files of :mod:`qcsa.transfer.evaluation` (one per family and evaluation pair).
+Rows come from the outcome files of :mod:`qcsa.transfer.evaluation` (one per family and evaluation pair) and of
+:mod:`qcsa.transfer.map_closures` (MapClosures' two policies, one per evaluation pair, "family"
+:data:`qcsa.policies.MAP_CLOSURES_FAMILY`), in the catalogue's Table VI order (``TABLE_POLICIES["helipr_fixed"]``).
 The CSV has one row per (policy, family, evaluation), per (policy, family) over the evaluations
 (``evaluation`` "all") and per policy over both (``descriptor`` "Aggregate", ``evaluation`` "all");
 counts are summed and rates are ratios of the sums. The LaTeX table shows the Aggregate rows, with the
@@ -15,10 +17,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from qcsa.config import GateConfig, LlrTestConfig
-from qcsa.policies import label
+from qcsa.config import GateConfig, LlrTestConfig, MapClosuresConfig
+from qcsa.policies import label, table_policies
 from qcsa.report.tables import Column, escape_latex, write_table
-from qcsa.transfer.evaluation import TRANSFER_POLICIES, PolicyOutcome, TransferOutcome
+from qcsa.transfer.evaluation import PolicyOutcome, TransferOutcome
 
 AGGREGATE = "Aggregate"
 ALL_EVALUATIONS = "all"
@@ -65,18 +67,21 @@ def _row(policy: str, descriptor: str, evaluation: str, outcome: PolicyOutcome) 
 
 def helipr_rows(outcomes: list[TransferOutcome]) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-family rows: each family and evaluation, then each family over the evaluations; Aggregate rows),
-    policies in table order."""
+    policies in table order; a policy's rows are those of the outcome files that hold it (the families' files the
+    descriptor-based policies, MapClosures' files its own), and a policy no file holds has none."""
     if not outcomes:
         raise ValueError("no transfer outcomes")
     detail, family, total = [], [], []
-    descriptors = list(dict.fromkeys(o.descriptor for o in outcomes))
-    for policy in TRANSFER_POLICIES:
-        for descriptor in descriptors:
-            mine = [o for o in outcomes if o.descriptor == descriptor]
+    for policy in table_policies("helipr_fixed"):
+        holding = [o for o in outcomes if policy in o.policies]
+        if not holding:
+            continue
+        for descriptor in dict.fromkeys(o.descriptor for o in holding):
+            mine = [o for o in holding if o.descriptor == descriptor]
             detail += [_row(policy, descriptor, evaluation_name(o.query_seq, o.database_seq), o.policies[policy])
                        for o in mine]  # fmt: skip
             family.append(_row(policy, descriptor, ALL_EVALUATIONS, reduce(add, (o.policies[policy] for o in mine))))
-        total.append(_row(policy, AGGREGATE, ALL_EVALUATIONS, reduce(add, (o.policies[policy] for o in outcomes))))
+        total.append(_row(policy, AGGREGATE, ALL_EVALUATIONS, reduce(add, (o.policies[policy] for o in holding))))
     return pd.DataFrame(detail + family), pd.DataFrame(total)
 
 
@@ -90,8 +95,10 @@ def helipr_caption(
     segment_steps: str,
     tests: LlrTestConfig,
     gate: GateConfig,
+    map_closures: MapClosuresConfig | None = None,
 ) -> str:
-    """The LaTeX caption: the protocol, where every threshold comes from, and which columns are the paper's."""
+    """The LaTeX caption: the protocol, where every threshold comes from, and which columns are the paper's (and,
+    with ``map_closures``, a last sentence on the MapClosures rows)."""
     evaluations = ", ".join(f"{q} vs {d}" for q, d in pairs)
     steps = "dense 1.0\\,m keyframes" if segment_steps == "keyframes" else "anchors (10\\,m on both sides)"
     return escape_latex(
@@ -109,6 +116,17 @@ def helipr_caption(
         "geometry; only QCSA runs the gate. R: TP over reference-positive anchor pairs; FA/1k: false admissions "
         "per 1000 query groups; HN-acc: accepted share of retrieved (top-$M$) hard negatives. Policy to HN-acc "
         "are the paper's Table VI columns; G-ICP/q (gate evaluations per query group) is not in the paper."
+    ) + ("" if map_closures is None else _map_closures_sentence(map_closures))
+
+
+def _map_closures_sentence(config: MapClosuresConfig) -> str:
+    """The caption's sentence on the MapClosures rows (qcsa.transfer.map_closures)."""
+    return (
+        f" MapClosures rows (not in the paper; one run per evaluation, no descriptor family): local maps every "
+        f"{config.local_map_length_m:g}\\,m of odometry ({config.density_map_resolution_m:g}\\,m cells), the "
+        "database's added first; the best closure of a query map with more than "
+        f"{config.inlier_threshold:d} inliers places each of its query anchors at the nearest database anchor, "
+        "which is the accepted pair; +G-ICP also passes that pair through the gate above."
     )
 
 
