@@ -13,12 +13,14 @@ simulation:
   lidar:
     beams: 32
     columns: 512
-  # t01, t02: the first seeds from 11 up (distinct) whose keyframes have >= 15 reference loop pairs, so
-  # every LOSO fold has loops to calibrate on.
+  # t01, t02: the first seeds from 11 up (distinct) whose keyframes have >= 15 reference loop pairs on the default
+  # world's revisits, so every LOSO fold has loops to calibrate on (tools/route_statistics.py --configfile
+  # config/test.yaml --length 60 --seeds 11-30: t01 seed 13, 41 loop pairs; --length 70: t02 seed 14, 16);
+  # tt01 (training) the first seed left.
   routes:
-    t01: {seed: 12, length_m: 60.0}
-    t02: {seed: 15, length_m: 70.0}
-    tt01: {seed: 13, length_m: 30.0}
+    t01: {seed: 13, length_m: 60.0}
+    t02: {seed: 14, length_m: 70.0}
+    tt01: {seed: 11, length_m: 30.0}
 # Two of the seven families end to end (the aliasing descriptor, handcrafted, and one learned family trained
 # here): every rule runs, with 101 jobs (three families: 123). Each family has its own unit tests
 # (tests/test_descriptors_*, test_learned_*).
