@@ -147,7 +147,7 @@ def test_the_training_rule_is_scheduled_only_without_weights(tmp_path):
     assert re.search(r"^train_descriptor\s+1$", trained.stdout, re.MULTILINE), trained.stdout[-2000:]
     assert "models/overlap_transformer.pt" in trained.stdout
     released = tmp_path / "pretrained_overlap_transformer.pth.tar"
-    released.write_bytes(b"a released file (not read by a dry run)")
+    torch.save({"state_dict": {}}, released)  # the start checks only that it is a torch checkpoint
     given = dry_run(tmp_path, f"descriptors={{overlap_transformer: {{params: {{weights: {released}}}}}}}")
     assert given.returncode == 0, given.stderr[-2000:]
     assert re.search(r"^extract_descriptors\s+1$", given.stdout, re.MULTILINE), given.stdout[-2000:]
