@@ -113,9 +113,9 @@ def helipr_caption(
         f"{gate.rmse_max_m:g}\\,m); learned families keep their library weights. QCSA segments step along the "
         f"{steps}. Top1 accepts the rank-1 candidate of each query; Top1@same-Acc keeps QCSA's accepted count per "
         "family and evaluation by descriptor-distance ranking; the LLR tests admit candidate pairs before "
-        "geometry; only QCSA runs the gate. R: TP over reference-positive anchor pairs; FA/1k: false admissions "
-        "per 1000 query groups; HN-acc: accepted share of retrieved (top-$M$) hard negatives. Policy to HN-acc "
-        "are the paper's Table VI columns; G-ICP/q (gate evaluations per query group) is not in the paper."
+        "geometry; of these five only QCSA runs the gate. R: TP over reference-positive anchor pairs; FA/1k: false "
+        "admissions per 1000 query groups; HN-acc: accepted share of retrieved (top-$M$) hard negatives. Policy to "
+        "HN-acc are the paper's Table VI columns; G-ICP/q (gate evaluations per query group) is not in the paper."
     ) + ("" if map_closures is None else _map_closures_sentence(map_closures))
 
 
