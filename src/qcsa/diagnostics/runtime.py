@@ -245,11 +245,13 @@ def read_gate_timing(
     return {d: groups[d].drop(columns="descriptor").reset_index(drop=True) for d in [*descriptors, *optional]}
 
 
-def gated_registrations(timed: pd.DataFrame, pairs: np.ndarray, source: str, sampled: bool = False) -> pd.DataFrame:
+def gated_registrations(
+    timed: pd.DataFrame, pairs: np.ndarray, source: str, sample_pairs: int | None = None
+) -> pd.DataFrame:
     """The rows of ``timed`` (a :func:`time_gate_requests` table) of the (M, 2) gated ``pairs``, in their order.
-    A complete timing must hold every gated pair, a ``sampled`` one at least one: ValueError naming ``source``
-    otherwise (a table timed from other proposals)."""
-    if sampled:
+    A complete timing must hold every gated pair; a sampled one (``sample_pairs`` set and reached by ``timed``)
+    at least one: ValueError naming ``source`` otherwise (a table timed from other proposals)."""
+    if sample_pairs is not None and len(timed) >= sample_pairs:
         wanted = pd.MultiIndex.from_arrays([pairs[:, 0], pairs[:, 1]])
         pairs = pairs[wanted.isin(pd.MultiIndex.from_frame(timed[["q", "t"]]))]
         if not len(pairs):
@@ -310,9 +312,8 @@ def time_family(
             f"file counts {evaluations[QCSA]}: the factors were made with other settings"
         )
     pairs, _ = gate_requests([top1_proposals, admission.evaluated_pairs], seq)
-    sampled = sample_pairs is not None and len(timed_pairs) >= sample_pairs
     source = f"the gate timing of {score_file.descriptor} on {seq}"
-    registrations = gated_registrations(timed_pairs, pairs, source, sampled)
+    registrations = gated_registrations(timed_pairs, pairs, source, sample_pairs)
     log.info(
         "%s/%s: %d queries, overhead %s ms/q, G-ICP evaluations %s, %d unique gated pairs: mean %.1f ms",
         score_file.descriptor, seq, admission.n_queries, np.round(admission.ms_per_query, 3), evaluations,
@@ -426,7 +427,6 @@ def map_closures_rows(
     seq, n_keyframes = closures.seq, closures.n_keyframes
     maps_ms_kf, closures_ms_kf = closures.ms_per_keyframe()
     pairs = closure_proposals(closures)[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
-    sampled = sample_pairs is not None and len(timed_pairs) >= sample_pairs
     rows = []
     for name, factor_set in factor_sets.items():
         n_queries, evaluations = factor_set.counter(seq)
@@ -438,7 +438,7 @@ def map_closures_rows(
         registrations = timed_pairs.iloc[:0]
         if gate_on and len(pairs):
             source = f"the gate timing of {MAP_CLOSURES_FAMILY} on {seq}"
-            registrations = gated_registrations(timed_pairs, pairs, source, sampled)
+            registrations = gated_registrations(timed_pairs, pairs, source, sample_pairs)
         gate_ms, align_ms = registrations["gate_ms"].to_numpy(), registrations["align_ms"].to_numpy()
         gate_mean_ms = _stat(gate_ms, np.mean)
         gate_ms_kf = evaluations * gate_mean_ms / n_keyframes if evaluations else 0.0

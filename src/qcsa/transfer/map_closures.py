@@ -240,10 +240,10 @@ def place_query_anchors(
     yaw = np.full((n_anchors, top_m), np.nan)
     # The candidates of each query map, most inliers first, then the lower database map.
     order = np.lexsort((closures.reference_map, -closures.inliers, closures.query_map))
-    rank = np.zeros(len(order), dtype=np.int64)
-    for position, c in enumerate(order):
-        same = position > 0 and closures.query_map[order[position - 1]] == closures.query_map[c]
-        rank[c] = rank[order[position - 1]] + 1 if same else 0
+    sorted_maps, position = closures.query_map[order], np.arange(len(order))
+    group_first = np.maximum.accumulate(np.where(np.r_[True, sorted_maps[1:] != sorted_maps[:-1]], position, 0))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = position - group_first
     map_of = np.searchsorted(closures.query_start, keyframes, side="right") - 1
     database_xy = database_odometry[anchors.database_anchors][:, :2, 3]
     for c in np.flatnonzero(rank < top_m):
