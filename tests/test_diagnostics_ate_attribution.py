@@ -16,6 +16,7 @@ from qcsa.diagnostics.ate_attribution import (
     worst_factor_order,
     write_attribution,
 )
+from qcsa.metrics.factor_quality import harmful
 from qcsa.metrics.harm import HarmCounts, harm_counts
 from qcsa.metrics.trajectory import ate_xy_rmse
 from qcsa.pgo.graph import optimize_pose_graph
@@ -184,3 +185,24 @@ def test_summary_picks_each_familys_worst_sequence_and_the_pooled_worst_run():
     assert pooled["family"].tolist() == ["all (NDT-MC)"] and pooled["seq"].tolist() == ["a"]
     assert pooled["harmful_cell"].tolist() == ["3/6"] and pooled["cap_cell"].tolist() == ["1/4"]
     assert pooled["factors_family"].tolist() == [60]
+
+
+def test_every_field_is_the_graph_optimised_from_scratch(planted):
+    """Graphs the attribution shares (same rows, or converged under a smaller cap) against each one built anew."""
+    from qcsa.pgo.graph import _cached_odometry_graph
+
+    _, factors = planted
+    messy = pd.concat([factors, _factors(WRONG_PAIRS, WRONG_MEASUREMENTS)], ignore_index=True)
+    for table in (factors, messy, factors.iloc[:1], factors.iloc[:0]):
+        record = _attribute(table)
+        order = worst_factor_order(table, LABELS)
+        _cached_odometry_graph.cache_clear()
+        converged_ate, converged = _ate(table, PAPER.model_copy(update={"max_evaluations": 1000}))
+        assert (record.ate_converged_m, record.converged_evaluations) == (converged_ate, converged.evaluations)
+        assert record.converged == (not converged.budget_exhausted)
+        assert record.ate_all_m == _ate(table)[0] and record.evaluations == _ate(table)[1].evaluations
+        assert record.ate_odometry_m == _ate(table.iloc[:0])[0]
+        for k in DIAGNOSTICS.removal_counts:
+            assert record.ate_minus_m[k] == _ate(table.drop(index=table.index[order[:k]]))[0]
+        bad = harmful(table, DIAGNOSTICS.harmful_error_m, DIAGNOSTICS.harmful_error_deg)
+        assert record.ate_harmful_removed_m == _ate(table[~bad])[0]

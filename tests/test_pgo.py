@@ -8,7 +8,7 @@ import pytest
 
 from qcsa.config import PgoConfig
 from qcsa.metrics.trajectory import ate_xy_rmse
-from qcsa.pgo.graph import optimize_pose_graph
+from qcsa.pgo.graph import graph_poses, optimize_pose_graph, pose_graph
 from qcsa.poses import se2_integrate, se2_relative
 
 PAPER = PgoConfig(odometry_sigma=[0.05, 2.0], loop_sigma=[0.10, 5.0], max_evaluations=30)
@@ -120,3 +120,44 @@ def test_bad_input_fails_clearly(square):
         optimize_pose_graph(odometry, loops[:1], np.full((1, 3), np.nan), anchor=reference[0], config=PAPER)
     with pytest.raises(ValueError, match="anchor"):
         optimize_pose_graph(odometry, *NO_LOOPS, anchor=reference[:2], config=PAPER)
+
+
+def _from_scratch(odometry, loops, measurements, anchor, config):
+    """The graph optimised with the shared loop-free part built anew (the cache emptied first)."""
+    from qcsa.pgo.graph import _cached_odometry_graph
+
+    _cached_odometry_graph.cache_clear()
+    return optimize_pose_graph(odometry, loops, measurements, anchor=anchor, config=config)
+
+
+def test_graphs_of_one_sequence_share_the_odometry_part_and_keep_their_own_loops(square):
+    reference, odometry, loops, measurements = square
+    wrong = (np.vstack([loops, [[60, 25]]]), np.vstack([measurements, [[0.0, 0.0, 0.0]]]))
+    first = optimize_pose_graph(odometry, *wrong, anchor=reference[0], config=PAPER)
+    # the second graph of the sequence reuses the first one's odometry part, not its loops
+    graph, values = pose_graph(odometry, loops[:2], measurements[:2], anchor=reference[0], config=PAPER)
+    assert graph.size() == len(odometry) + 2 and values.size() == len(odometry)
+    second = optimize_pose_graph(odometry, loops, measurements, anchor=reference[0], config=PAPER)
+    for result, inputs in ((first, wrong), (second, (loops, measurements))):
+        scratch = _from_scratch(odometry, *inputs, reference[0], PAPER)
+        np.testing.assert_array_equal(result.poses, scratch.poses)  # bit for bit
+        assert (result.evaluations, result.final_error) == (scratch.evaluations, scratch.final_error)
+    # another anchor or odometry sigma is another odometry part
+    moved = optimize_pose_graph(odometry, *NO_LOOPS, anchor=reference[0] + [1.0, 0.0, 0.0], config=PAPER)
+    np.testing.assert_allclose(moved.poses[0], reference[0] + [1.0, 0.0, 0.0], atol=1e-9)
+    looser = PAPER.model_copy(update={"odometry_sigma": [0.5, 20.0]})
+    looser_result = optimize_pose_graph(odometry, loops, measurements, anchor=reference[0], config=looser)
+    scratch = _from_scratch(odometry, loops, measurements, reference[0], looser)
+    np.testing.assert_array_equal(looser_result.poses, scratch.poses)
+    assert not np.array_equal(looser_result.poses, second.poses)
+
+
+def test_graph_poses_reads_keys_in_order_and_refuses_values_that_are_not_the_keyframes():
+    values = gtsam.Values()
+    for key in (2, 0, 1):
+        values.insert(key, gtsam.Pose2(float(key), -float(key), 0.5 * key - 3.0))
+    expected = [[0.0, 0.0, -3.0], [1.0, -1.0, -2.5], [2.0, -2.0, -2.0]]
+    np.testing.assert_allclose(graph_poses(values, 3), expected, atol=1e-12)
+    values.insert(4, gtsam.Pose2(4.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r"keys 0\.\.3"):
+        graph_poses(values, 4)  # keys 0, 1, 2, 4

@@ -7,7 +7,7 @@ import pytest
 
 from qcsa.config import PgoConfig, RobustBackendsConfig
 from qcsa.pgo.graph import optimize_pose_graph
-from qcsa.pgo.pcm import cycle_distances, maximum_consistent_set, pairwise_consistency
+from qcsa.pgo.pcm import chi_square_quantile, cycle_distances, maximum_consistent_set, pairwise_consistency
 from qcsa.pgo.robust_backends import m_estimator_noise, optimise_with_backend, optimize_with_loop_noise
 from qcsa.poses import se2_adjoint, se2_compose, se2_integrate, se2_log, se2_relative
 from qcsa.report.claims import claim_rows, robust_backend_findings
@@ -263,3 +263,12 @@ def test_robust_backend_findings_read_the_table_rows():
     table.loc[3, "harmful_rejected_share"] = np.nan
     rows = claim_rows({"robust_backends": table}, robust_backend_findings())
     assert rows["holds"].iloc[3] == "n.a." and rows["ours"].iloc[3] == "none to count (share of 0)"
+
+
+def test_chi_square_quantile_is_scipys_bit_for_bit():
+    from scipy.stats import chi2
+
+    for probability in (0.5, 0.9, 0.95, 0.99, 0.999, 1e-6):
+        for dof in (1, 2, 3):
+            assert chi_square_quantile(probability, dof) == chi2.ppf(probability, dof)
+    assert chi_square_quantile(0.95, 3) == pytest.approx(7.814727903251178, abs=1e-12)

@@ -111,12 +111,37 @@ class AteAttribution:
         }
 
 
-def _optimise(
-    factors: pd.DataFrame, odometry: np.ndarray, reference: np.ndarray, config: PgoConfig
-) -> tuple[PgoResult, float]:
-    """The graph of ``factors`` (as the pgo rule builds it) and its ATE (m)."""
-    result = optimise_sequence(factors, odometry, reference, config)
-    return result, ate_xy_rmse(reference[:, :2], result.poses[:, :2])
+class _GraphRuns:
+    """The optimised graphs of one run, each distinct one optimised once.
+
+    A graph is given by the factor rows it keeps (in table order) and its evaluation cap. Graphs that keep the
+    same rows are one graph (the odometry-only graph, "minus k" for k at least the factor count, "harmful
+    removed" with no harmful factor). A graph that stopped by convergence under a cap is the same run under any
+    larger cap (LM's path does not depend on the cap until it binds), so the converged run reuses it.
+    """
+
+    def __init__(self, factors: pd.DataFrame, odometry: np.ndarray, reference: np.ndarray, config: PgoConfig):
+        self.factors, self.odometry, self.reference, self.config = factors, odometry, reference, config
+        self.runs: dict[tuple[tuple[int, ...], int], tuple[PgoResult, float]] = {}
+
+    def keeping(self, rows: np.ndarray, max_evaluations: int) -> tuple[PgoResult, float]:
+        """The graph of the factor rows ``rows`` (ascending positions) under the cap, and its ATE (m)."""
+        rows = tuple(int(row) for row in rows)
+        for (kept, cap), (result, ate) in self.runs.items():
+            if kept == rows and cap <= max_evaluations and not result.budget_exhausted:
+                return result, ate
+        key = (rows, max_evaluations)
+        if key not in self.runs:
+            config = self.config.model_copy(update={"max_evaluations": max_evaluations})
+            result = optimise_sequence(self.factors.iloc[list(rows)], self.odometry, self.reference, config)
+            self.runs[key] = result, ate_xy_rmse(self.reference[:, :2], result.poses[:, :2])
+        return self.runs[key]
+
+    def without(self, removed: np.ndarray) -> float:
+        """The ATE (m) of the graph without the factor rows ``removed``, under the configured cap."""
+        keep = np.ones(len(self.factors), dtype=bool)
+        keep[removed] = False
+        return self.keeping(np.flatnonzero(keep), self.config.max_evaluations)[1]
 
 
 def attribute_ate(
@@ -132,27 +157,22 @@ def attribute_ate(
     """The ATE attribution of one run: its factor rows, (N, 3) odometry and reference poses (m, rad)."""
     factors = factors.reset_index(drop=True)
     order = worst_factor_order(factors, labels)
-
-    def without(removed: np.ndarray) -> float:
-        keep = np.ones(len(factors), dtype=bool)
-        keep[removed] = False
-        return _optimise(factors[keep], odometry, reference, pgo)[1]
-
-    capped, ate_all = _optimise(factors, odometry, reference, pgo)
-    converged_config = pgo.model_copy(update={"max_evaluations": diagnostics.converged_max_evaluations})
-    converged, ate_converged = _optimise(factors, odometry, reference, converged_config)
+    graphs = _GraphRuns(factors, odometry, reference, pgo)
+    every_row = np.arange(len(factors))
+    capped, ate_all = graphs.keeping(every_row, pgo.max_evaluations)
+    converged, ate_converged = graphs.keeping(every_row, diagnostics.converged_max_evaluations)
     is_harmful = harmful(factors, diagnostics.harmful_error_m, diagnostics.harmful_error_deg)
     worst = factors.iloc[order[: max(diagnostics.removal_counts)]]
     return AteAttribution(
         seq=seq,
         harm=harm_counts(factors, diagnostics, labels),
         n_false=int((~factors["reference_positive"].to_numpy(dtype=bool)).sum()),
-        ate_odometry_m=_optimise(factors.iloc[:0], odometry, reference, pgo)[1],
+        ate_odometry_m=graphs.without(every_row),
         ate_all_m=ate_all,
         evaluations=capped.evaluations,
         budget_exhausted=capped.budget_exhausted,
-        ate_minus_m={k: without(order[:k]) for k in diagnostics.removal_counts},
-        ate_harmful_removed_m=without(np.flatnonzero(is_harmful)),
+        ate_minus_m={k: graphs.without(order[:k]) for k in diagnostics.removal_counts},
+        ate_harmful_removed_m=graphs.without(np.flatnonzero(is_harmful)),
         ate_converged_m=ate_converged,
         converged_evaluations=converged.evaluations,
         converged=not converged.budget_exhausted,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import networkx as nx
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from qcsa.config import PgoConfig
 from qcsa.linalg import stacked_matmul, symmetric_3x3_quadratic_inverse
@@ -80,7 +80,13 @@ def pairwise_consistency(
 ) -> np.ndarray:
     """(M, M) symmetric bool: the cycle of loop factors i and j (:func:`cycle_distances`) is within the
     chi-square bound chi2_3(probability) (diagonal True)."""
-    return cycle_distances(odometry, pairs, measurements, config) <= chi2.ppf(probability, 3)
+    return cycle_distances(odometry, pairs, measurements, config) <= chi_square_quantile(probability, 3)
+
+
+def chi_square_quantile(probability: float, dof: int) -> float:
+    """The chi-square quantile chi2_dof(probability), as ``scipy.stats.chi2.ppf`` computes it (2 P^-1(dof/2,
+    probability), the inverse regularised lower incomplete gamma), without importing scipy.stats (0.7 s)."""
+    return float(2.0 * gammaincinv(dof / 2.0, probability))
 
 
 def maximum_consistent_set(consistent: np.ndarray) -> np.ndarray:

@@ -88,8 +88,9 @@ class BackendResult:
 
 def _loop_arrays(factors: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """(M, 2) int64 pairs (q, t) and (M, 3) measurements (pose of t in the frame of q) of a factor table."""
-    pairs = factors[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
-    return pairs, factors[["meas_x", "meas_y", "meas_yaw"]].to_numpy(dtype=np.float64).reshape(-1, 3)
+    pairs = np.column_stack([factors[column].to_numpy(dtype=np.int64) for column in ("q", "t")])
+    measurements = [factors[column].to_numpy(dtype=np.float64) for column in ("meas_x", "meas_y", "meas_yaw")]
+    return pairs.reshape(-1, 2), np.column_stack(measurements).reshape(-1, 3)
 
 
 # --------------------------------------------------------------------------- M-estimators
@@ -223,9 +224,9 @@ def evaluate_backend(
     back end's wall time on the graph, ``evaluations`` empty for GNC.
     """
     rows = []
+    poses = {seq: (planar_poses(table, "ref"), planar_poses(table, "odo")) for seq, table in keyframes.items()}
     for descriptor, factor_set in factor_sets.items():
-        for seq, table in keyframes.items():
-            reference, odometry = planar_poses(table, "ref"), planar_poses(table, "odo")
+        for seq, (reference, odometry) in poses.items():
             factors = factor_set.of(seq)
             start = time.perf_counter()
             result = optimise_with_backend(backend, factors, odometry, reference, pgo_config, robust_config)
