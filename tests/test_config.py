@@ -50,6 +50,11 @@ def test_string_overrides_are_typed(default_config):
         (("qcsa", "horizon"), [9, 5], r"qcsa\.horizon': Value error, horizon must be \[n_min, n_max\]"),
         (("sweeps", "horizon"), [[7, 5]], r"sweeps\.horizon\.0': Value error, horizon must be \[n_min, n_max\]"),
         (("qcsa", "llr_clip"), [2.0, -2.0], r"qcsa\.llr_clip': Value error, llr_clip must be"),
+        # the [low, high] ranges of the four sections that have them
+        (("simulation", "world", "ceiling_fixture_drop_m"), [0.15, 0.05], r"ceiling_fixture_drop_m must be \[low"),
+        (("simulation", "world", "dynamic", "lane_gap_m"), [0.9, 0.4], r"lane_gap_m must be \[low, high\]"),
+        (("simulation", "route", "loop_length_m"), [60.0, 35.0], r"loop_length_m must be \[low, high\]"),
+        (("transfer", "world", "tree_crown_m"), [7.0, 3.0], r"tree_crown_m must be \[low, high\]"),
     ],
 )
 def test_bad_values_name_the_key(default_config, path, value, message):

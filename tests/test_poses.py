@@ -71,3 +71,24 @@ def test_planar_pairs_within_holds_every_pair_of_the_all_pairs_search():
     assert {(a, b) for a, b in zip(i, j)} <= found
     assert max(distance[a, b] for a, b in found) <= 1.0 + 1e-8  # only hairs beyond the radius are extra
     assert len(planar_pairs_within(xy[:1], 1.0)) == 0
+
+
+def test_rigid_inverses_invert_stacks_in_the_arithmetic_of_transform_points():
+    from qcsa.linalg import rigid_inverses, stacked_matmul
+    from qcsa.poses import transform_points
+
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(-np.pi, np.pi, (2, 5))
+    transforms = np.tile(np.eye(4), (2, 5, 1, 1))
+    transforms[..., 0, 0] = transforms[..., 1, 1] = np.cos(angles)
+    transforms[..., 0, 1], transforms[..., 1, 0] = -np.sin(angles), np.sin(angles)
+    transforms[..., :3, 3] = rng.normal(0.0, 30.0, (2, 5, 3))
+    inverses = rigid_inverses(transforms)
+    assert inverses.shape == (2, 5, 4, 4)
+    np.testing.assert_allclose(stacked_matmul(inverses, transforms), np.broadcast_to(np.eye(4), (2, 5, 4, 4)),
+                               atol=1e-12)  # fmt: skip
+    for transform, inverse in zip(transforms.reshape(-1, 4, 4), inverses.reshape(-1, 4, 4)):
+        rotation_only = np.eye(4)
+        rotation_only[:3, :3] = transform[:3, :3].T
+        # the same bits as R^T moving the point t (fixed summation order, no BLAS)
+        np.testing.assert_array_equal(inverse[:3, 3], -transform_points(transform[None, :3, 3], rotation_only)[0])

@@ -15,6 +15,20 @@ def stacked_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...ij,...jk->...ik", a, b)
 
 
+def rigid_inverses(transforms: np.ndarray) -> np.ndarray:
+    """(..., 4, 4) inverses (R^T, -R^T t) of rigid transforms in elementwise arithmetic: R^T t as three scaled
+    columns summed in a fixed order, as :func:`qcsa.poses.transform_points` moves points."""
+    transforms = np.asarray(transforms, dtype=np.float64)
+    rotation_t = np.swapaxes(transforms[..., :3, :3], -1, -2)
+    translation = transforms[..., :3, 3]
+    inverse = np.zeros_like(transforms)
+    inverse[..., :3, :3] = rotation_t
+    rotated = translation[..., 0:1] * rotation_t[..., :, 0] + translation[..., 1:2] * rotation_t[..., :, 1]
+    inverse[..., :3, 3] = -(rotated + translation[..., 2:3] * rotation_t[..., :, 2] + 0.0)
+    inverse[..., 3, 3] = 1.0
+    return inverse
+
+
 def symmetric_3x3_quadratic_inverse(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """(P,) r^T C^-1 r of (P, 3) vectors r and (P, 3, 3) symmetric positive-definite matrices C.
 

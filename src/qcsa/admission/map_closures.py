@@ -8,7 +8,7 @@ matches with 2D RANSAC. Here, per sequence:
    maps of ``local_map_length_m`` of odometry travel (the cumulative path length of the ``odo_*`` positions; map
    m holds the keyframes whose travel lies in [m L, (m + 1) L), renumbered without gaps). Each map's points are
    the scans of its keyframes moved into the frame of its **anchor keyframe** along the odometry
-   (``inv(T_odo[anchor]) @ T_odo[k]``, in elementwise arithmetic: :func:`rigid_inverse`,
+   (``inv(T_odo[anchor]) @ T_odo[k]``, in elementwise arithmetic: :func:`qcsa.linalg.rigid_inverses`,
    ``qcsa.linalg.stacked_matmul`` and ``transform_points``, no BLAS or LAPACK), so no reference pose is used. The
    anchor is the map's *middle* keyframe by travel (the one whose travel is nearest to the midpoint of its first
    and last keyframes'): a map's cloud is rigid, so the anchor does not change what MapClosures aligns, but the
@@ -89,7 +89,7 @@ from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
 from qcsa.io.scans import ScanStore
-from qcsa.linalg import stacked_matmul
+from qcsa.linalg import rigid_inverses, stacked_matmul
 from qcsa.poses import path_length, quaternion_to_matrix, transform_points, transform_to_se2
 
 #: The worker script, run with the map-closures venv's interpreter (it imports no qcsa).
@@ -152,16 +152,6 @@ def odometry_matrices(keyframes: pd.DataFrame) -> np.ndarray:
     return matrices
 
 
-def rigid_inverse(transform: np.ndarray) -> np.ndarray:
-    """The inverse of a 4 x 4 rigid transform, (R^T, -R^T t), in elementwise arithmetic (no LAPACK or BLAS,
-    whose kernels and last bits follow the CPU: docs/architecture.md, "The same bits on every machine")."""
-    transform = np.asarray(transform, dtype=np.float64)
-    inverse = np.eye(4)
-    inverse[:3, :3] = transform[:3, :3].T
-    inverse[:3, 3] = -transform_points(transform[None, :3, 3], inverse)[0]
-    return inverse
-
-
 def split_local_maps(positions: np.ndarray, length_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(start, stop, anchor) int64 (M,) of the local maps along (N, 3) odometry positions (module docstring, 1)."""
     if length_m <= 0:
@@ -204,7 +194,7 @@ def integrate_local_maps(
     parts, timing = [], np.zeros(len(start))
     for m, (first, end) in enumerate(zip(start, stop)):
         began = time.perf_counter()
-        to_anchor = stacked_matmul(rigid_inverse(poses[anchor[m]])[None], poses[first:end])
+        to_anchor = stacked_matmul(rigid_inverses(poses[anchor[m]])[None], poses[first:end])
         moved = [transform_points(np.asarray(scans.load(k))[:, :3], to_anchor[k - first]) for k in range(first, end)]
         parts.append(thin_points(np.concatenate(moved), cell).astype(np.float32))
         timing[m] = 1e3 * (time.perf_counter() - began)

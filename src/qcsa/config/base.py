@@ -26,6 +26,14 @@ NonNegativeInt = Annotated[int, Field(ge=0)]
 PositiveRange = Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
 
 
+def check_ordered_ranges(section: BaseModel, names: tuple[str, ...]) -> None:
+    """Raise ValueError naming the first of ``section``'s [low, high] fields ``names`` with low > high."""
+    for name in names:
+        low, high = getattr(section, name)
+        if low > high:
+            raise ValueError(f"{name} must be [low, high] with low <= high")
+
+
 def _horizon(horizon: list[int]) -> list[int]:
     if horizon[0] > horizon[1]:
         raise ValueError("horizon must be [n_min, n_max] with n_min <= n_max")

@@ -16,12 +16,8 @@ from qcsa.config.base import (
     PositiveRange,
     Probability,
     Section,
+    check_ordered_ranges,
 )
-
-
-def _ordered_range(name: str, value: list[float]) -> None:
-    if value[0] > value[1]:
-        raise ValueError(f"{name} must be [low, high] with low <= high")
 
 
 class BridgeWorldConfig(Section):
@@ -79,9 +75,9 @@ class BridgeWorldConfig(Section):
 
     @model_validator(mode="after")
     def _geometry(self) -> "BridgeWorldConfig":
-        for name in ("sign_height_m", "sign_width_m", "landmark_length_m", "landmark_height_m", "building_height_m",
-                     "building_length_m", "building_depth_m", "tree_height_m", "tree_crown_m"):
-            _ordered_range(name, getattr(self, name))
+        check_ordered_ranges(self, ("sign_height_m", "sign_width_m", "landmark_length_m", "landmark_height_m",
+                                    "building_height_m", "building_length_m", "building_depth_m", "tree_height_m",
+                                    "tree_crown_m"))  # fmt: skip
         if self.length_m < 2 * self.span_length_m - 1e-6:
             raise ValueError("length_m must be at least 2 x span_length_m (a remainder makes two shorter end spans)")
         if max(self.expansion_gap_m, self.pillar_size_m[0], self.railing_post_spacing_m, self.guard_post_spacing_m) \

@@ -15,6 +15,7 @@ from qcsa.config.base import (
     PositiveRange,
     Probability,
     Section,
+    check_ordered_ranges,
 )
 from qcsa.config.world import WorldConfig
 
@@ -62,8 +63,7 @@ class RouteConfig(Section):
 
     @model_validator(mode="after")
     def _loop_length(self) -> "RouteConfig":
-        if self.loop_length_m[0] > self.loop_length_m[1]:
-            raise ValueError("loop_length_m must be [low, high] with low <= high")
+        check_ordered_ranges(self, ("loop_length_m",))
         return self
 
 

@@ -15,6 +15,7 @@ from qcsa.config.base import (
     PositiveRange,
     Probability,
     Section,
+    check_ordered_ranges,
 )
 
 
@@ -43,11 +44,8 @@ class DynamicObjectsConfig(Section):
 
     @model_validator(mode="after")
     def _ranges(self) -> "DynamicObjectsConfig":
-        for name in ("person_length_m", "person_width_m", "person_height_m", "cart_length_m", "cart_width_m",
-                     "cart_height_m", "lane_gap_m"):
-            low, high = getattr(self, name)
-            if low > high:
-                raise ValueError(f"{name} must be [low, high] with low <= high")
+        check_ordered_ranges(self, ("person_length_m", "person_width_m", "person_height_m", "cart_length_m",
+                                    "cart_width_m", "cart_height_m", "lane_gap_m"))  # fmt: skip
         return self
 
 
@@ -105,10 +103,7 @@ class WorldConfig(Section):
             "wall_feature_length_m", "wall_feature_depth_m", "wall_feature_height_m",
             "ceiling_fixture_length_m", "ceiling_fixture_width_m", "ceiling_fixture_drop_m",
         )
-        for name in ranges:
-            low, high = getattr(self, name)
-            if low > high:
-                raise ValueError(f"{name} must be [low, high] with low <= high")
+        check_ordered_ranges(self, ranges)
         if self.unit_height_jitter_m >= self.unit_height_m:
             raise ValueError("unit_height_jitter_m must be below unit_height_m")
         tallest = self.unit_height_m + self.unit_height_jitter_m + self.top_item_size_m[1]

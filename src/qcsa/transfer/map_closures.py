@@ -70,7 +70,7 @@ from qcsa.io.atomic import atomic_write
 from qcsa.io.errors import QcsaFormatError
 from qcsa.io.files import read_npz
 from qcsa.io.scans import ScanStore
-from qcsa.linalg import stacked_matmul
+from qcsa.linalg import rigid_inverses, stacked_matmul
 from qcsa.metrics.counts import FactorCounts, hard_negative_counts
 from qcsa.policies import MAP_CLOSURES_RULE, policy, table_policies
 from qcsa.poses import transform_to_se2
@@ -182,17 +182,6 @@ def cross_session_closures(
 
 
 # --------------------------------------------------------------------------- closures -> anchor pairs
-
-
-def rigid_inverses(transforms: np.ndarray) -> np.ndarray:
-    """(..., 4, 4) inverses of rigid transforms, (R^T, -R^T t), in elementwise arithmetic (no BLAS or LAPACK)."""
-    transforms = np.asarray(transforms, dtype=np.float64)
-    inverse = np.zeros_like(transforms)
-    rotation_t = np.swapaxes(transforms[..., :3, :3], -1, -2)
-    inverse[..., :3, :3] = rotation_t
-    inverse[..., :3, 3] = -np.einsum("...ij,...j->...i", rotation_t, transforms[..., :3, 3])
-    inverse[..., 3, 3] = 1.0
-    return inverse
 
 
 @dataclass(frozen=True, eq=False)
