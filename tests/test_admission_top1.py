@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, factor_rows, join_gate_results
-from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, write_proposals
+from qcsa.admission.factors import FACTOR_COLUMNS, FactorSet, factor_rows, join_gate_results, pairs_among
+from qcsa.admission.proposals import PROPOSAL_COLUMNS, read_proposals, validate_proposals, write_proposals
 from qcsa.admission.storage import TableFormatError
 from qcsa.admission.top1 import top1_proposals, top1_selection
 from qcsa.config import PgoConfig
@@ -86,6 +86,23 @@ def test_proposal_table_round_trip_and_contract(tmp_path):
         write_proposals(table.assign(t=table["q"]), path)
     with pytest.raises(TableFormatError, match="rank"):
         write_proposals(table.assign(rank=0), path)
+
+
+def test_validate_proposals_fixes_loose_dtypes_and_rejects_non_integer_indices():
+    table = validate_proposals(top1_proposals(hand_score_file()), "top1")
+    loose = table.astype({"q": np.int32, "t": np.uint16, "rank": np.int8, "yaw": np.float32, "seq": object})
+    fixed = validate_proposals(loose[list(reversed(PROPOSAL_COLUMNS))].assign(extra=1.0), "loose")
+    pd.testing.assert_frame_equal(fixed, table.assign(yaw=table["yaw"].astype(np.float32).astype(np.float64)))
+    pd.testing.assert_frame_equal(validate_proposals(table, "again"), table)
+    with pytest.raises(TableFormatError, match="'segment_id' must be integer"):
+        validate_proposals(table.assign(segment_id=-1.0), "floats")
+
+
+def test_pairs_among_compares_whole_pairs():
+    among = np.array([[5, 1], [7, 2]])
+    assert pairs_among(np.array([[5, 1], [1, 5], [7, 1], [7, 2]]), among).tolist() == [True, False, False, True]
+    assert pairs_among(np.zeros((0, 2), dtype=np.int64), among).shape == (0,)
+    assert not pairs_among(np.array([[5, 1]]), np.zeros((0, 2), dtype=np.int64)).any()
 
 
 def proposals(seq: str, pairs: list[list[int]], yaw: list[float], role: str = "top1") -> pd.DataFrame:

@@ -14,8 +14,10 @@ from qcsa.calibration import (
     log_gaussian_kde,
     order_statistic_boundary,
     pair_statistics,
+    path_classes,
 )
-from qcsa.labels import OverlapClass
+from qcsa.labels import OverlapClass, ReferenceLabels, classify_overlap, reference_segments
+from qcsa.segments import path_positions, segment_paths
 
 FIT = dict(clip=(-4.0, 4.0), grid_points=256, min_samples=10, min_bandwidth_fraction=0.01)
 
@@ -90,6 +92,31 @@ def test_hard_negative_query_maxima_take_only_clear_hard_negative_paths():
     assert hard_negative_query_maxima(scores, classes).tolist() == [1.0, 7.0]
     classes[0] = OverlapClass.AMBIGUOUS
     assert hard_negative_query_maxima(scores, classes).tolist() == [7.0]
+
+
+def test_path_classes_are_classify_overlap_at_every_horizon():
+    # 160 keyframes, two per motion cluster; a forward revisit band (c, c - 40) and a reverse one (c, 150 - c).
+    n, rng = 160, np.random.default_rng(5)
+    cluster_id = np.arange(n) // 2
+    band = [(c, c - 40 + d) for c in range(45, 80) for d in (-1, 0, 1)] + [(c, 150 - c + d) for c in range(76, 80)
+                                                                          for d in (0, 1)]  # fmt: skip
+    pairs = np.unique(np.array(band, dtype=np.int64), axis=0)
+    segment_id, direction = reference_segments(pairs)
+    labels = ReferenceLabels(cluster_id, np.zeros((0, 2), dtype=np.int64), pairs, segment_id, direction)
+    # Candidates near the forward band (t ~ q - 80) and random ones; -1: no candidate.
+    q = np.arange(n)[:, None]
+    topm_idx = np.where(rng.random((n, 4)) < 0.5, q - 80 + rng.integers(-6, 7, (n, 4)), rng.integers(0, n, (n, 4)))
+    topm_idx = np.where((topm_idx >= 0) & (topm_idx <= q - 10), topm_idx, -1)
+    paths = segment_paths(topm_idx, [1, -1], (2, 9), exclusion=10)
+    classes = path_classes(paths, labels, min_pairs=4, max_gap=1).reshape(-1, paths.n_max)
+    assert classes[:, : paths.n_min - 1].max() == -1
+    for h in range(paths.n_min, paths.n_max + 1):
+        query_idx, db_idx, valid = path_positions(paths, h)
+        exists = valid[:, 0]
+        expected, _ = classify_overlap(labels, query_idx[exists], db_idx[exists], valid[exists], min_pairs=4, max_gap=1)
+        np.testing.assert_array_equal(classes[exists, h - 1], expected)
+        assert (classes[~exists, h - 1] == -1).all()
+    assert set(np.unique(classes)) == {-1, *OverlapClass}  # every class occurs
 
 
 def test_pair_statistics_best_path_and_its_class():

@@ -10,6 +10,7 @@ from scipy import stats
 from qcsa.calibration import FoldCalibration, LlrMap, conformal_rank
 from qcsa.diagnostics.calibration_validity import (
     POOLED,
+    beta_binomial_pmf,
     central_interval,
     fold_rows,
     held_out_statistics,
@@ -112,6 +113,11 @@ def test_band_matches_beta_binomial_and_monte_carlo():
     assert abs(np.quantile(counts, 0.025) - low) <= 1 and abs(np.quantile(counts, 0.975) - high) <= 1
     # The mean exceedance is (n + 1 - r) / (n + 1) <= delta: the rank rule is conservative.
     assert (pmf * np.arange(m + 1)).sum() / m == pytest.approx((n_cal + 1 - r) / (n_cal + 1))
+
+
+@pytest.mark.parametrize(("m", "a", "b"), [(0, 1, 1), (1, 3, 2), (25, 13, 28), (400, 37, 300), (2000, 1, 999)])
+def test_beta_binomial_pmf_is_scipys(m, a, b):
+    np.testing.assert_array_equal(beta_binomial_pmf(m, a, b), stats.betabinom.pmf(np.arange(m + 1), m, a, b))
 
 
 def test_pooled_band_is_the_convolution_of_independent_folds():

@@ -14,6 +14,7 @@ from qcsa.io.sequence import keyframe_table
 from qcsa.labels import (
     Direction,
     LabelsFormatError,
+    MotionClusterTracker,
     OverlapClass,
     ReferenceLabels,
     classify_overlap,
@@ -220,6 +221,18 @@ def test_motion_clusters_match_plain_greedy(steps, axes, size_sixteenths):
         motion_clusters(position, cluster_size_m=size), _clusters_plain(arc, size)
     )
 
+
+def test_motion_clusters_equal_the_tracker_fed_one_position_at_a_time():
+    # Real-valued steps: the batch path lengths must be the tracker's to the last bit for the ids to agree.
+    rng = np.random.default_rng(3)
+    for n, size in ((0, 0.7), (1, 0.7), (2, 0.0), (60, 0.7), (400, 2.5)):
+        position = np.cumsum(rng.normal(scale=0.4, size=(n, 3)), axis=0)
+        tracker = MotionClusterTracker(size)
+        expected = np.array([tracker.add(p) for p in position], dtype=np.int64)
+        clusters = motion_clusters(position, cluster_size_m=size)
+        assert clusters.dtype == np.int64
+        np.testing.assert_array_equal(clusters, expected)
+        assert tracker.cluster_id == clusters.tolist()
 
 # --------------------------------------------------------------------------- segments
 

@@ -195,19 +195,26 @@ def check_pairing(score_file: ScoreFile, labels: ReferenceLabels) -> None:
 
 
 def path_classes(paths: SegmentPaths, labels: ReferenceLabels, *, min_pairs: int, max_gap: int) -> np.ndarray:
-    """(N, M, S, n_max) int8 :class:`OverlapClass` of every path (entry h - 1: horizon h), -1 where none."""
+    """(N, M, S, n_max) int8 :class:`OverlapClass` of every path (entry h - 1: horizon h), -1 where none.
+
+    Horizons are classified longest first. Cutting a path shorter never adds a matched cluster pair, so a clear
+    hard negative at horizon h is one at every shorter horizon and is not classified again.
+    """
     classes = np.full(paths.exists.shape, -1, dtype=np.int8)
-    for h in range(paths.n_min, paths.n_max + 1):
+    by_path = classes.reshape(-1, paths.n_max)  # a view: one row per path
+    hard_negative = np.zeros(len(by_path), dtype=bool)
+    for h in range(paths.n_max, paths.n_min - 1, -1):
         query_idx, db_idx, valid = path_positions(paths, h)
         exists = valid[:, 0]
-        if not exists.any():
+        by_path[exists & hard_negative, h - 1] = OverlapClass.HARD_NEGATIVE
+        todo = exists & ~hard_negative
+        if not todo.any():
             continue
         label, _ = classify_overlap(
-            labels, query_idx[exists], db_idx[exists], valid[exists], min_pairs=min_pairs, max_gap=max_gap
+            labels, query_idx[todo], db_idx[todo], valid[todo], min_pairs=min_pairs, max_gap=max_gap
         )
-        column = np.full(len(exists), -1, dtype=np.int8)
-        column[exists] = label
-        classes[..., h - 1] = column.reshape(paths.exists.shape[:-1])
+        by_path[todo, h - 1] = label
+        hard_negative[todo] = label == OverlapClass.HARD_NEGATIVE
     return classes
 
 

@@ -137,12 +137,17 @@ class MotionClusterTracker:
         return self.cluster_id[-1]
 
 
-
 def motion_clusters(position: np.ndarray, *, cluster_size_m: float) -> np.ndarray:
-    """(N,) motion-cluster id of each keyframe along the (N, 3) reference positions (:class:`MotionClusterTracker`
-    fed in order)."""
-    tracker = MotionClusterTracker(cluster_size_m)
-    return np.array([tracker.add(p) for p in np.asarray(position, dtype=np.float64)], dtype=np.int64)
+    """(N,) motion-cluster id of each keyframe along the (N, 3) reference positions (m): the ids of a
+    :class:`MotionClusterTracker` fed them in order, from the same path lengths computed in one pass."""
+    position = np.asarray(position, dtype=np.float64)
+    arcs = path_length(position).tolist() if len(position) else []  # path_length has one entry even for none
+    cluster_id, current, start = [], 0, 0.0
+    for k, arc in enumerate(arcs):
+        if k and arc >= start + cluster_size_m:
+            current, start = current + 1, arc
+        cluster_id.append(current)
+    return np.array(cluster_id, dtype=np.int64)
 
 
 def positive_cluster_pairs(loop_pairs: np.ndarray, cluster_id: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
+from qcsa.admission.proposals import PROPOSAL_COLUMNS, as_dtypes, validate_proposals
 from qcsa.admission.storage import TableFormatError, read_parquet, require_columns, write_parquet
 from qcsa.config import GateConfig
 from qcsa.gate.table import gate_transforms, lookup, passes_gate, read_gate_table
@@ -54,6 +54,17 @@ FACTOR_COLUMNS = (*PROPOSAL_COLUMNS, *GATE_RESULT_COLUMNS, *REFERENCE_COLUMNS)
 COUNTER_COLUMNS = ("seq", "n_query_groups", "n_gate_evaluations")
 
 
+def keyframe_pairs(table: pd.DataFrame) -> np.ndarray:
+    """(M, 2) int64 keyframe pairs (q, t) of a table's rows."""
+    return np.column_stack([table["q"].to_numpy(dtype=np.int64), table["t"].to_numpy(dtype=np.int64)])
+
+
+def pairs_among(pairs: np.ndarray, among: np.ndarray) -> np.ndarray:
+    """(M,) whether each of the (M, 2) keyframe pairs (q, t) is one of the (K, 2) pairs ``among``."""
+    known = set(map(tuple, np.asarray(among).reshape(-1, 2).tolist()))
+    return np.array([pair in known for pair in map(tuple, np.asarray(pairs).reshape(-1, 2).tolist())], dtype=bool)
+
+
 def join_gate_results(proposals: pd.DataFrame, gate_table: pd.DataFrame, config: GateConfig) -> pd.DataFrame:
     """One sequence's proposals with their registration (GATE_RESULT_COLUMNS appended), in proposal order.
 
@@ -63,17 +74,21 @@ def join_gate_results(proposals: pd.DataFrame, gate_table: pd.DataFrame, config:
     proposals = validate_proposals(proposals, "proposals")
     if proposals["seq"].nunique() > 1:
         raise ValueError(f"join one sequence at a time, got {sorted(proposals['seq'].unique())}")
-    rows = lookup(gate_table, proposals[["q", "t"]].to_numpy())
+    rows = lookup(gate_table, keyframe_pairs(proposals))
     yaw, gated_yaw = proposals["yaw"].to_numpy(), rows["init_yaw"].to_numpy()
     if not ((yaw == gated_yaw) | (np.isnan(yaw) & np.isnan(gated_yaw))).all():
         raise ValueError("a proposal was gated with another initial yaw: the gate table is stale")
     measurement = transform_to_se2(gate_transforms(rows))
-    joined = proposals.copy()
-    joined["fitness"] = rows["fitness"].to_numpy()
-    joined["inlier_rmse"] = rows["inlier_rmse"].to_numpy()
-    joined["passed"] = passes_gate(joined["fitness"], joined["inlier_rmse"], config)
-    joined[["meas_x", "meas_y", "meas_yaw"]] = measurement
-    return joined
+    fitness, inlier_rmse = rows["fitness"].to_numpy(), rows["inlier_rmse"].to_numpy()
+    results = {
+        "fitness": fitness,
+        "inlier_rmse": inlier_rmse,
+        "passed": passes_gate(fitness, inlier_rmse, config),
+        "meas_x": measurement[:, 0],
+        "meas_y": measurement[:, 1],
+        "meas_yaw": measurement[:, 2],
+    }
+    return pd.concat([proposals, pd.DataFrame(results, index=proposals.index)], axis=1)
 
 
 def factor_rows(
@@ -86,18 +101,22 @@ def factor_rows(
     """
     if len(reference_poses) != labels.n_keyframes:
         raise ValueError(f"{len(reference_poses)} reference poses but labels of {labels.n_keyframes} keyframes")
-    pairs = inserted[["q", "t"]].to_numpy(dtype=np.int64)
+    pairs = keyframe_pairs(inserted)
     reference = reference_relative_poses(reference_poses, pairs)
-    error_m, error_deg = relative_pose_error(inserted[["meas_x", "meas_y", "meas_yaw"]].to_numpy(), reference)
+    measurement = np.column_stack([inserted[c].to_numpy() for c in ("meas_x", "meas_y", "meas_yaw")])
+    error_m, error_deg = relative_pose_error(measurement, reference)
     clusters = labels.clusters_of(pairs)
-    rows = inserted.copy()
-    rows[["ref_x", "ref_y", "ref_yaw"]] = reference
-    rows["error_m"] = error_m
-    rows["error_deg"] = error_deg
-    rows["c_q"] = clusters[:, 0]
-    rows["c_t"] = clusters[:, 1]
-    rows["reference_positive"] = factor_is_true(labels, pairs)
-    return rows[list(FACTOR_COLUMNS)]
+    columns = {c: inserted[c] for c in (*PROPOSAL_COLUMNS, *GATE_RESULT_COLUMNS)} | {
+        "ref_x": reference[:, 0],
+        "ref_y": reference[:, 1],
+        "ref_yaw": reference[:, 2],
+        "error_m": error_m,
+        "error_deg": error_deg,
+        "c_q": clusters[:, 0],
+        "c_t": clusters[:, 1],
+        "reference_positive": factor_is_true(labels, pairs),
+    }
+    return pd.DataFrame(columns, index=inserted.index)
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +128,11 @@ class SequenceInputs:
     labels: ReferenceLabels
     score_file: ScoreFile
     gate_table: pd.DataFrame
+
+    @property
+    def odometry(self) -> np.ndarray:
+        """(N, 3) odometry positions (m) of the keyframes, the trajectory a robot has online."""
+        return np.column_stack([self.keyframes[c].to_numpy(dtype=np.float64) for c in ("odo_x", "odo_y", "odo_z")])
 
     @classmethod
     def load(cls, seq: str, *, keyframes: str | Path, labels: str | Path, scores: str | Path, gate: str | Path):
@@ -175,16 +199,20 @@ class FactorSet:
     def sequences(self) -> list[str]:
         return self.counters["seq"].tolist()
 
+    def rows_of(self, seq: str) -> np.ndarray:
+        """(len(factors),) bool: which factor rows are of one sequence."""
+        return (self.factors["seq"] == seq).to_numpy(dtype=bool)
+
     def of(self, seq: str) -> pd.DataFrame:
         """The factors of one sequence."""
-        return self.factors[self.factors["seq"] == seq].reset_index(drop=True)
+        return self.factors[self.rows_of(seq)].reset_index(drop=True)
 
     def counter(self, seq: str) -> tuple[int, int]:
         """(query groups, gate evaluations) of one sequence."""
-        row = self.counters[self.counters["seq"] == seq]
+        row = np.flatnonzero((self.counters["seq"] == seq).to_numpy(dtype=bool))
         if len(row) != 1:
             raise KeyError(f"no counters for sequence {seq!r}")
-        return int(row["n_query_groups"].iloc[0]), int(row["n_gate_evaluations"].iloc[0])
+        return int(self.counters["n_query_groups"].iat[row[0]]), int(self.counters["n_gate_evaluations"].iat[row[0]])
 
     def save(self, path: str | Path) -> None:
         """Write the factors to parquet atomically, the counters into its metadata."""
@@ -203,18 +231,16 @@ class FactorSet:
 def _validate(factors: pd.DataFrame, counters: pd.DataFrame, source: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     factors = require_columns(factors, FACTOR_COLUMNS, source)
     counters = require_columns(counters, COUNTER_COLUMNS, f"{source} (counters)")
-    counters = counters.astype({"seq": str, "n_query_groups": np.int64, "n_gate_evaluations": np.int64})
+    counters = as_dtypes(counters, {"seq": str, "n_query_groups": np.int64, "n_gate_evaluations": np.int64})
     if counters["seq"].duplicated().any():
         raise TableFormatError(f"{source}: a sequence has two counter rows")
-    if (counters[["n_query_groups", "n_gate_evaluations"]].to_numpy() < 0).any():
+    if any((counters[c].to_numpy() < 0).any() for c in ("n_query_groups", "n_gate_evaluations")):
         raise TableFormatError(f"{source}: negative counter")
     unknown = sorted(set(factors["seq"]) - set(counters["seq"]))
     if unknown:
         raise TableFormatError(f"{source}: factors of sequences {unknown} without counters")
-    numeric = factors[["meas_x", "meas_y", "meas_yaw", "ref_x", "ref_y", "ref_yaw", "error_m", "error_deg"]]
-    if not np.isfinite(numeric.to_numpy(dtype=np.float64)).all():
+    numeric = ("meas_x", "meas_y", "meas_yaw", "ref_x", "ref_y", "ref_yaw", "error_m", "error_deg")
+    if not all(np.isfinite(factors[c].to_numpy(dtype=np.float64)).all() for c in numeric):
         raise TableFormatError(f"{source}: non-finite measurement or reference pose")
-    factors = factors.astype(
-        {"passed": bool, "reference_positive": bool, "c_q": np.int64, "c_t": np.int64}
-    )
+    factors = as_dtypes(factors, {"passed": bool, "reference_positive": bool, "c_q": np.int64, "c_t": np.int64})
     return factors, counters

@@ -16,11 +16,22 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from pandas.api.types import pandas_dtype
 
 from qcsa.admission.storage import TableFormatError, read_parquet, require_columns, write_parquet
 
 PROPOSAL_COLUMNS = ("seq", "q", "t", "rank", "score", "yaw", "segment_id", "role")
 _INTEGER_COLUMNS = ("q", "t", "rank", "segment_id")
+#: The dtype of each column of a validated table (``str``: pandas' string dtype).
+_DTYPES = {c: np.int64 for c in _INTEGER_COLUMNS} | {"score": np.float64, "yaw": np.float64, "seq": str, "role": str}
+
+
+def as_dtypes(table: pd.DataFrame, dtypes: dict[str, object]) -> pd.DataFrame:
+    """``table.astype(dtypes)`` without the columns already of their dtype (pandas would copy those too, the
+    bulk of a validation's time)."""
+    current = table.dtypes
+    converted = {c: pandas_dtype(d) for c, d in dtypes.items() if current[c] != pandas_dtype(d)}
+    return table.astype(converted) if converted else table
 
 
 def validate_proposals(table: pd.DataFrame, source: str | Path) -> pd.DataFrame:
@@ -29,11 +40,11 @@ def validate_proposals(table: pd.DataFrame, source: str | Path) -> pd.DataFrame:
     for column in _INTEGER_COLUMNS:
         if table[column].dtype.kind not in "iu":
             raise TableFormatError(f"{source}: column '{column}' must be integer, got {table[column].dtype}")
-    table = table.astype({c: np.int64 for c in _INTEGER_COLUMNS} | {"score": np.float64, "yaw": np.float64})
-    table = table.astype({"seq": str, "role": str})
-    if len(table) and (table[["q", "t"]].to_numpy().min() < 0 or (table["q"] == table["t"]).any()):
+    table = as_dtypes(table, _DTYPES)
+    q, t = table["q"].to_numpy(), table["t"].to_numpy()
+    if len(table) and (min(q.min(), t.min()) < 0 or (q == t).any()):
         raise TableFormatError(f"{source}: pairs (q, t) need two different non-negative keyframe indices")
-    if (table["rank"] < 1).any():
+    if (table["rank"].to_numpy() < 1).any():
         raise TableFormatError(f"{source}: 'rank' starts at 1 (the best candidate)")
     if not np.isfinite(table["score"].to_numpy()).all():
         raise TableFormatError(f"{source}: non-finite score")

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.factors import FactorSet, SequenceInputs, sequence_factors
+from qcsa.admission.factors import FactorSet, SequenceInputs, keyframe_pairs, pairs_among, sequence_factors
 from qcsa.admission.proposals import PROPOSAL_COLUMNS, validate_proposals
 from qcsa.calibration import FoldCalibration, LlrMap
 from qcsa.config import GateConfig
@@ -129,10 +129,11 @@ def triggered_representatives(
     if not np.isfinite(trigger.boundary):
         log.warning("%s: a_delta is +inf (delta %g, n_cal %d): no query triggers", fold.test_seq, delta,
                     len(fold.query_maxima))  # fmt: skip
+    anchors, reaches = reps["segment_id"].to_numpy(), reps["z"].to_numpy() >= trigger.boundary
     log.info(
         "%s: %d queries with a segment, %d reach a_delta %.3f of delta %g: %d representative pairs",
-        fold.test_seq, reps["segment_id"].nunique(), trigger.triggered["segment_id"].nunique(), trigger.boundary,
-        delta, len(trigger.triggered),
+        fold.test_seq, len(np.unique(anchors)), len(np.unique(anchors[reaches])), trigger.boundary, delta,
+        int(reaches.sum()),
     )  # fmt: skip
     return trigger
 
@@ -170,19 +171,15 @@ def qcsa_factors(
     parts = []
     for inputs, fold in zip(sequences, folds, strict=True):
         triggered = triggered_representatives(inputs.score_file, fold, delta, settings).triggered
-        proposed = proposals[proposals["seq"] == inputs.seq].set_index(["q", "t"]).index
-        if not triggered.set_index(["q", "t"]).index.isin(proposed).all():
+        proposed = keyframe_pairs(proposals[proposals["seq"] == inputs.seq])
+        if not pairs_among(keyframe_pairs(triggered), proposed).all():
             raise ValueError(f"the proposals miss representatives of {inputs.seq}: they are stale")
-        odometry = inputs.keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=np.float64)
-        clusters = motion_clusters(odometry, cluster_size_m=cluster_size_m)
+        clusters = motion_clusters(inputs.odometry, cluster_size_m=cluster_size_m)
 
         def admit(gated: pd.DataFrame, _: SequenceInputs, clusters: np.ndarray = clusters) -> tuple[pd.DataFrame, int]:
             accepts = gated["passed"].to_numpy() if gate_on else np.ones(len(gated), dtype=bool)
             evaluated, inserted = suppressed_insertion(
-                gated["segment_id"].to_numpy(),
-                clusters[gated[["q", "t"]].to_numpy(dtype=np.int64)],
-                accepts,
-                suppression_frames,
+                gated["segment_id"].to_numpy(), clusters[keyframe_pairs(gated)], accepts, suppression_frames
             )
             return gated[inserted], int(evaluated.sum())
 

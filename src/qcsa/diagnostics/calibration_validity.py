@@ -38,7 +38,6 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from qcsa.calibration import FoldCalibration, conformal_rank, path_classes
 from qcsa.labels import OverlapClass, ReferenceLabels
@@ -152,7 +151,18 @@ def trigger_count_pmf(n_cal: int, delta: float, m: int, finite: bool) -> np.ndar
         pmf[0] = 1.0
         return pmf
     r = conformal_rank(n_cal, 1.0 - delta)
-    return stats.betabinom.pmf(np.arange(m + 1), m, n_cal + 1 - r, r)
+    return beta_binomial_pmf(m, n_cal + 1 - r, r)
+
+
+def beta_binomial_pmf(m: int, a: float, b: float) -> np.ndarray:
+    """(m + 1,) Beta-Binomial(m, a, b) probabilities of k = 0 .. m (a, b > 0), in log space as
+    ``scipy.stats.betabinom.pmf`` computes them: C(m, k) B(k + a, m - k + b) / B(a, b)."""
+    # scipy.special, not scipy.stats (0.6 s to import): the funnel job imports this module and never needs it.
+    from scipy.special import betaln
+
+    k = np.arange(m + 1, dtype=np.float64)
+    log_pmf = -np.log(m + 1) - betaln(m - k + 1, k + 1) + betaln(k + a, m - k + b) - betaln(a, b)
+    return np.clip(np.exp(log_pmf), 0.0, 1.0)
 
 
 def central_interval(pmf: np.ndarray, level: float = BAND_LEVEL) -> tuple[int, int]:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.factors import FactorSet, SequenceInputs, join_gate_results
+from qcsa.admission.factors import FactorSet, SequenceInputs, join_gate_results, keyframe_pairs, pairs_among
 from qcsa.admission.map_closures import MapClosuresResult
 from qcsa.admission.map_closures_factors import closure_proposals
 from qcsa.admission.proposals import PROPOSAL_COLUMNS
@@ -105,7 +105,7 @@ def qcsa_sequence_funnel(
     evaluated, inserted = suppressed_insertion(
         triggered_reps["segment_id"].to_numpy(), cluster_pairs, passed, suppression_frames
     )
-    pairs = triggered_reps[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
+    pairs = keyframe_pairs(triggered_reps)
     triggered = np.zeros(len(kinds), dtype=bool)
     triggered[triggered_reps["segment_id"].to_numpy(dtype=np.int64)] = True
     return SequenceFunnel(
@@ -121,7 +121,7 @@ def single_pair_sequence_funnel(
     every proposal is registered, nothing is suppressed, the passing ones are inserted."""
     if gated["q"].duplicated().any():
         raise ValueError(f"{seq}: a single-pair policy proposes one pair per query")
-    pairs = gated[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
+    pairs = keyframe_pairs(gated)
     passed = gated["passed"].to_numpy(dtype=bool)
     triggered = np.zeros(len(kinds), dtype=bool)
     triggered[pairs[:, 0]] = True
@@ -143,8 +143,8 @@ def check_against_factors(
     ``reference_positive`` column equals the labels' verdict on its pairs.
     """
     n_query_groups, n_gate_evaluations = factor_set.counter(funnel.seq)
-    factors = factor_set.of(funnel.seq)
-    file_pairs = _sorted_pairs(factors[["q", "t"]].to_numpy())
+    rows = factor_set.rows_of(funnel.seq)
+    file_pairs = _sorted_pairs(keyframe_pairs(factor_set.factors)[rows])
     problems = []
     if int(funnel.has_candidate.sum()) != n_query_groups:
         problems.append(f"{int(funnel.has_candidate.sum())} query groups, the counters say {n_query_groups}")
@@ -153,13 +153,12 @@ def check_against_factors(
     if len(funnel.evaluated) != n_gate_evaluations:
         problems.append(f"{len(funnel.evaluated)} gate evaluations, the counters say {n_gate_evaluations}")
     if budget_cut:
-        passing = pd.MultiIndex.from_arrays(funnel.evaluated[funnel.passed].T)
-        if not pd.MultiIndex.from_arrays(file_pairs.T).isin(passing).all():
+        if not pairs_among(file_pairs, funnel.evaluated[funnel.passed]).all():
             problems.append("a factor is not a passing gate evaluation")
     elif not np.array_equal(_sorted_pairs(funnel.inserted), file_pairs):
         problems.append(f"{len(funnel.inserted)} recomputed factors differ from the file's {len(file_pairs)}")
     n_true = int(factor_is_true(labels, file_pairs).sum()) if len(file_pairs) else 0
-    n_true_file = int(factors["reference_positive"].sum())
+    n_true_file = int(factor_set.factors["reference_positive"].to_numpy()[rows].sum())
     if n_true != n_true_file:
         problems.append(f"{n_true} reference-positive factors, the file says {n_true_file}")
     if problems:
@@ -244,6 +243,15 @@ class FunnelSettings:
     near_miss_m: float
 
 
+def _join_each(
+    candidates: dict[str, pd.DataFrame], gate_table: pd.DataFrame, config: GateConfig
+) -> dict[str, pd.DataFrame]:
+    """:func:`join_gate_results` of each policy's proposals (policy -> rows) on one sequence, in one gate lookup."""
+    joined = join_gate_results(pd.concat(list(candidates.values()), ignore_index=True), gate_table, config)
+    ends = np.cumsum([len(rows) for rows in candidates.values()])
+    return {policy: joined.iloc[end - len(rows) : end] for (policy, rows), end in zip(candidates.items(), ends)}
+
+
 def descriptor_funnels(
     inputs: list[SequenceInputs],
     folds: list[FoldCalibration],
@@ -264,17 +272,17 @@ def descriptor_funnels(
         )  # fmt: skip
         kinds, has_candidate = query_kinds(classes), item.score_file.topm_idx[:, 0] >= 0
         triggered = triggered_representatives(item.score_file, fold, settings.delta, segments).triggered
-        gated = join_gate_results(triggered[list(PROPOSAL_COLUMNS)], item.gate_table, settings.gate)
-        odometry = item.keyframes[["odo_x", "odo_y", "odo_z"]].to_numpy(dtype=np.float64)
-        clusters = motion_clusters(odometry, cluster_size_m=settings.cluster_size_m)
-        cluster_pairs = clusters[gated[["q", "t"]].to_numpy(dtype=np.int64)].reshape(-1, 2)
+        candidates = {"qcsa": triggered[list(PROPOSAL_COLUMNS)]} | {
+            policy: proposals[policy][proposals[policy]["seq"] == item.seq] for policy in ("top1", "seqslam")
+        }
+        gated = _join_each(candidates, item.gate_table, settings.gate)
+        clusters = motion_clusters(item.odometry, cluster_size_m=settings.cluster_size_m)
         funnels["qcsa"].append(
-            qcsa_sequence_funnel(item.seq, kinds, has_candidate, gated, cluster_pairs, settings.suppression_frames)
-        )
+            qcsa_sequence_funnel(item.seq, kinds, has_candidate, gated["qcsa"],
+                                 clusters[keyframe_pairs(gated["qcsa"])], settings.suppression_frames)
+        )  # fmt: skip
         for policy in ("top1", "seqslam"):
-            table = proposals[policy]
-            gated = join_gate_results(table[table["seq"] == item.seq], item.gate_table, settings.gate)
-            funnels[policy].append(single_pair_sequence_funnel(item.seq, kinds, has_candidate, gated))
+            funnels[policy].append(single_pair_sequence_funnel(item.seq, kinds, has_candidate, gated[policy]))
     rows = []
     for policy, policy_funnels in funnels.items():
         where = f"{source} {policy}"
@@ -303,7 +311,7 @@ def map_closures_sequence_funnel(
     """MapClosures' stages on one sequence of ``n_keyframes`` from its proposals (``q``, ``t``: the closures above
     the inlier threshold) and, for ``map_closures_gicp``, the same rows joined to the gate (``passed``, in proposal
     order; None: no gate, every closure inserted). Query groups are the keyframes ``q >= exclusion``; no kinds."""
-    pairs = proposals[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2)
+    pairs = keyframe_pairs(proposals)
     kinds = np.full(n_keyframes, "", dtype=object)
     has_candidate = np.arange(n_keyframes) >= exclusion
     triggered = np.zeros(n_keyframes, dtype=bool)
@@ -311,7 +319,7 @@ def map_closures_sequence_funnel(
     if gated is None:
         no_pairs = np.zeros((0, 2), dtype=np.int64)
         return SequenceFunnel(seq, kinds, has_candidate, triggered, len(pairs), 0, no_pairs, np.zeros(0, bool), pairs)
-    if not np.array_equal(gated[["q", "t"]].to_numpy(dtype=np.int64).reshape(-1, 2), pairs):
+    if not np.array_equal(keyframe_pairs(gated), pairs):
         raise ValueError(f"{seq}: the gated rows are not the proposals in their order")
     passed = gated["passed"].to_numpy(dtype=bool)
     return SequenceFunnel(seq, kinds, has_candidate, triggered, len(pairs), 0, pairs, passed, pairs[passed])
