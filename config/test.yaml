@@ -57,3 +57,7 @@ transfer:
 map_closures:
   local_map_length_m: 5.0
   density_map_resolution_m: 0.15
+# The gate timing on a uniform sample of 40 pairs per family (the default 300 would time all ~150 of each
+# family here, 13 s of every test run's one-at-a-time job), so the sampled path of the default run is the one run.
+runtime:
+  gate_sample_pairs: 40
