@@ -107,9 +107,14 @@ class Trigger:
     boundary: float
 
     @property
+    def reaches(self) -> np.ndarray:
+        """(R,) bool: which representatives belong to a query whose Z_q reaches a_delta."""
+        return self.representatives["z"].to_numpy() >= self.boundary
+
+    @property
     def triggered(self) -> pd.DataFrame:
         """The representatives of the queries whose Z_q reaches a_delta, in anchor order."""
-        return self.representatives[self.representatives["z"] >= self.boundary].reset_index(drop=True)
+        return self.representatives[self.reaches].reset_index(drop=True)
 
 
 def triggered_representatives(
@@ -129,7 +134,7 @@ def triggered_representatives(
     if not np.isfinite(trigger.boundary):
         log.warning("%s: a_delta is +inf (delta %g, n_cal %d): no query triggers", fold.test_seq, delta,
                     len(fold.query_maxima))  # fmt: skip
-    anchors, reaches = reps["segment_id"].to_numpy(), reps["z"].to_numpy() >= trigger.boundary
+    anchors, reaches = reps["segment_id"].to_numpy(), trigger.reaches
     log.info(
         "%s: %d queries with a segment, %d reach a_delta %.3f of delta %g: %d representative pairs",
         fold.test_seq, len(np.unique(anchors)), len(np.unique(anchors[reaches])), trigger.boundary, delta,
