@@ -60,9 +60,10 @@ def keyframe_pairs(table: pd.DataFrame) -> np.ndarray:
 
 
 def pairs_among(pairs: np.ndarray, among: np.ndarray) -> np.ndarray:
-    """(M,) whether each of the (M, 2) keyframe pairs (q, t) is one of the (K, 2) pairs ``among``."""
-    known = set(map(tuple, np.asarray(among).reshape(-1, 2).tolist()))
-    return np.array([pair in known for pair in map(tuple, np.asarray(pairs).reshape(-1, 2).tolist())], dtype=bool)
+    """(M,) whether each of the (M, 2) non-negative keyframe pairs (q, t) is one of the (K, 2) pairs ``among``."""
+    pairs, among = (np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in (pairs, among))
+    width = int(max(pairs.max(initial=0), among.max(initial=0))) + 1  # q * width + t is one number per pair
+    return np.isin(pairs[:, 0] * width + pairs[:, 1], among[:, 0] * width + among[:, 1])
 
 
 def join_gate_results(proposals: pd.DataFrame, gate_table: pd.DataFrame, config: GateConfig) -> pd.DataFrame:

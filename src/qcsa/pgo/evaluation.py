@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from qcsa.admission.factors import FactorSet
+from qcsa.admission.factors import FactorSet, keyframe_pairs
 from qcsa.config import DiagnosticsConfig, LabelsConfig, PgoConfig
 from qcsa.io.sequence import planar_poses
 from qcsa.labels import ReferenceLabels
@@ -50,9 +50,15 @@ def optimise_sequence(
     if factors is None:
         pairs, measurements = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 3))
     else:
-        pairs = factors[["q", "t"]].to_numpy(dtype=np.int64)
-        measurements = factors[["meas_x", "meas_y", "meas_yaw"]].to_numpy(dtype=np.float64)
+        pairs, measurements = loop_arrays(factors)
     return optimize_pose_graph(odometry, pairs, measurements, anchor=reference[0], config=config)
+
+
+def loop_arrays(factors: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 2) int64 keyframe pairs (q, t) and (M, 3) measurements (pose of t in the frame of q: x, y metres, yaw
+    radians) of a factor table."""
+    measurements = [factors[column].to_numpy(dtype=np.float64) for column in ("meas_x", "meas_y", "meas_yaw")]
+    return keyframe_pairs(factors), np.column_stack(measurements).reshape(-1, 3)
 
 
 def _trajectory_metrics(reference: np.ndarray, result: PgoResult) -> dict:
@@ -83,7 +89,7 @@ def evaluate_policy(
         result = optimise_sequence(factors, odometry, reference, pgo_config)
         counts = factor_counts(
             sequence.labels,
-            factors[["q", "t"]].to_numpy(dtype=np.int64),
+            keyframe_pairs(factors),
             n_query_groups=n_query_groups,
             n_gate_evaluations=n_gate_evaluations,
         )

@@ -51,7 +51,7 @@ from qcsa.io.files import read_csv
 from qcsa.io.sequence import planar_poses
 from qcsa.metrics.factor_quality import harmful
 from qcsa.metrics.trajectory import ate_xy_rmse, max_xy_error
-from qcsa.pgo.evaluation import optimise_sequence
+from qcsa.pgo.evaluation import loop_arrays, optimise_sequence
 from qcsa.pgo.graph import diagonal_noise, graph_poses, optimize_pose_graph, pose_graph
 from qcsa.pgo.pcm import maximum_consistent_set, pairwise_consistency
 
@@ -81,16 +81,6 @@ class BackendResult:
     iterations: int  # LM iterations (GNC: summed over every inner solve)
     budget_exhausted: bool  # stopped by the evaluation cap (never for GNC, which has none)
     solves: int = 1  # LM solves: GNC's initial solve and one per outer iteration
-
-
-# --------------------------------------------------------------------------- graph and counting
-
-
-def _loop_arrays(factors: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 2) int64 pairs (q, t) and (M, 3) measurements (pose of t in the frame of q) of a factor table."""
-    pairs = np.column_stack([factors[column].to_numpy(dtype=np.int64) for column in ("q", "t")])
-    measurements = [factors[column].to_numpy(dtype=np.float64) for column in ("meas_x", "meas_y", "meas_yaw")]
-    return pairs.reshape(-1, 2), np.column_stack(measurements).reshape(-1, 3)
 
 
 # --------------------------------------------------------------------------- M-estimators
@@ -186,7 +176,7 @@ def optimise_with_backend(
 ) -> BackendResult:
     """One sequence's graph ((N, 3) odometry and the factor table's loops, anchored at the first (N, 3)
     reference pose) under the named back end. ``robust_config`` needs only that back end's keys."""
-    pairs, measurements = _loop_arrays(factors)
+    pairs, measurements = loop_arrays(factors)
     anchor = np.asarray(reference[0], dtype=np.float64)
     if backend in ("gaussian", "pcm"):
         kept = np.ones(len(factors), dtype=bool)
